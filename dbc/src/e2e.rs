@@ -1,0 +1,214 @@
+//! End-to-end protection in the style of AUTOSAR E2E Profile 1 (no conformance claimed).
+//!
+//! Every frame carries a 4-bit COUNTER (0..=14) and an 8-bit CHECKSUM: CRC8 SAE J1850 over
+//! the message's 16-bit data id (low byte, then high byte) followed by every payload byte
+//! except the CHECKSUM byte.
+
+use crate::spec::MessageSpec;
+
+/// Counter values run 0..=14; 15 is never sent.
+pub const COUNTER_MODULUS: u8 = 15;
+
+const CRC8_POLY: u8 = 0x1D;
+
+fn crc8_update(mut crc: u8, byte: u8) -> u8 {
+    crc ^= byte;
+    for _ in 0..8 {
+        crc = if crc & 0x80 != 0 {
+            (crc << 1) ^ CRC8_POLY
+        } else {
+            crc << 1
+        };
+    }
+    crc
+}
+
+/// CRC8 SAE J1850: poly 0x1D, init 0xFF, final XOR 0xFF.
+pub fn crc8_j1850(bytes: &[u8]) -> u8 {
+    bytes.iter().fold(0xFF, |crc, &b| crc8_update(crc, b)) ^ 0xFF
+}
+
+/// The CHECKSUM a payload should carry.
+pub fn checksum(spec: &MessageSpec, payload: &[u8; 8]) -> u8 {
+    let [lo, hi] = spec.data_id.to_le_bytes();
+    let skip = spec.checksum_byte();
+    let mut crc = crc8_update(crc8_update(0xFF, lo), hi);
+    for (i, &b) in payload.iter().enumerate() {
+        if i != skip {
+            crc = crc8_update(crc, b);
+        }
+    }
+    crc ^ 0xFF
+}
+
+/// Writes COUNTER and then CHECKSUM into a payload.
+pub fn protect(spec: &MessageSpec, payload: &mut [u8; 8], counter: u8) {
+    spec.counter()
+        .set_raw_unchecked(payload, i64::from(counter % COUNTER_MODULUS));
+    payload[spec.checksum_byte()] = checksum(spec, payload);
+}
+
+/// The sender side: one alive counter per message.
+#[derive(Debug, Clone, Default)]
+pub struct E2eSender {
+    next: u8,
+}
+
+impl E2eSender {
+    /// A sender starting at counter 0.
+    pub const fn new() -> Self {
+        Self { next: 0 }
+    }
+
+    /// Protects a payload with the next counter value.
+    pub fn protect(&mut self, spec: &MessageSpec, payload: &mut [u8; 8]) -> u8 {
+        let counter = self.next;
+        protect(spec, payload, counter);
+        self.next = (self.next + 1) % COUNTER_MODULUS;
+        counter
+    }
+
+    /// The counter the next frame will carry.
+    pub const fn next_counter(&self) -> u8 {
+        self.next
+    }
+}
+
+/// Receiver tuning.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct E2eConfig {
+    /// Largest accepted counter step (1 = no frame may be lost).
+    pub max_delta: u8,
+    /// Consecutive frames (counter +1 each) needed to accept a sender again after a fault.
+    pub resync_frames: u8,
+}
+
+impl Default for E2eConfig {
+    fn default() -> Self {
+        Self {
+            max_delta: 2,
+            resync_frames: 3,
+        }
+    }
+}
+
+/// Why a frame was rejected.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum E2eError {
+    /// CHECKSUM does not match the payload.
+    #[error("checksum {found:#04x}, expected {expected:#04x}")]
+    BadChecksum {
+        /// In the frame.
+        found: u8,
+        /// Computed.
+        expected: u8,
+    },
+    /// COUNTER is 15, a value never sent.
+    #[error("counter value 15 is invalid")]
+    InvalidCounter,
+    /// Same counter as the last accepted frame.
+    #[error("counter {0} repeated")]
+    Repeated(u8),
+    /// Counter advanced by more than the allowed step.
+    #[error("counter jumped by {0}")]
+    Jump(u8),
+    /// After a fault, the sender has not yet shown a long enough run of good frames.
+    #[error("resynchronising: {seen} of {needed} consecutive frames")]
+    Resynchronising {
+        /// Consecutive frames so far.
+        seen: u8,
+        /// Run needed.
+        needed: u8,
+    },
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Sync {
+    /// No frame seen yet: the first good frame is accepted.
+    Initial,
+    /// Accepting, last accepted counter.
+    Synced(u8),
+    /// After a jump: the run of consecutive counters so far and the last counter.
+    Resync { run: u8, last: u8 },
+}
+
+/// The receiver side: one per message kind.
+#[derive(Debug, Clone)]
+pub struct E2eReceiver {
+    config: E2eConfig,
+    state: Sync,
+}
+
+impl E2eReceiver {
+    /// A receiver that accepts the first good frame.
+    pub fn new(config: E2eConfig) -> Self {
+        Self {
+            config,
+            state: Sync::Initial,
+        }
+    }
+
+    /// Forgets the sender's history, as after a restart of the receiver.
+    pub fn reset(&mut self) {
+        self.state = Sync::Initial;
+    }
+
+    /// Checks CHECKSUM and COUNTER; `Ok(counter)` when the frame is accepted.
+    pub fn check(&mut self, spec: &MessageSpec, payload: &[u8; 8]) -> Result<u8, E2eError> {
+        let expected = checksum(spec, payload);
+        let found = payload[spec.checksum_byte()];
+        if found != expected {
+            return Err(E2eError::BadChecksum { found, expected });
+        }
+        let raw = spec.counter().raw(payload);
+        let counter = u8::try_from(raw)
+            .ok()
+            .filter(|c| *c < COUNTER_MODULUS)
+            .ok_or(E2eError::InvalidCounter)?;
+        let delta_from = |last: u8| (counter + COUNTER_MODULUS - last) % COUNTER_MODULUS;
+        match self.state {
+            Sync::Initial => {
+                self.state = Sync::Synced(counter);
+                Ok(counter)
+            }
+            Sync::Synced(last) => match delta_from(last) {
+                0 => Err(E2eError::Repeated(counter)),
+                d if d <= self.config.max_delta => {
+                    self.state = Sync::Synced(counter);
+                    Ok(counter)
+                }
+                d => {
+                    self.state = Sync::Resync {
+                        run: 1,
+                        last: counter,
+                    };
+                    self.resync_or(E2eError::Jump(d), counter)
+                }
+            },
+            Sync::Resync { run, last } => {
+                let run = if delta_from(last) == 1 { run + 1 } else { 1 };
+                self.state = Sync::Resync {
+                    run,
+                    last: counter,
+                };
+                self.resync_or(
+                    E2eError::Resynchronising {
+                        seen: run,
+                        needed: self.config.resync_frames,
+                    },
+                    counter,
+                )
+            }
+        }
+    }
+
+    fn resync_or(&mut self, error: E2eError, counter: u8) -> Result<u8, E2eError> {
+        match self.state {
+            Sync::Resync { run, .. } if run >= self.config.resync_frames => {
+                self.state = Sync::Synced(counter);
+                Ok(counter)
+            }
+            _ => Err(error),
+        }
+    }
+}

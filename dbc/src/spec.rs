@@ -1,0 +1,262 @@
+//! The layout of messages and signals, as read from the database, and the bit-level codec.
+
+use crate::error::{DecodeError, EncodeError};
+
+/// The frame groups of the wire contract.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum FrameGroup {
+    /// suspd to actuators, once per control cycle.
+    Command,
+    /// Full-state estimate, once per control cycle (emulator in STATE mode).
+    State,
+    /// What a car measures, once per control cycle (emulator in SENSOR mode).
+    Sensor,
+    /// Heartbeats and counters at their own slower cycle times.
+    Status,
+}
+
+/// One signal of a message: where it sits and how raw maps to physical.
+#[derive(Debug)]
+pub struct SignalSpec {
+    /// Name in the database.
+    pub name: &'static str,
+    /// Intel start bit (least significant bit).
+    pub start_bit: u8,
+    /// Width in bits.
+    pub size: u8,
+    /// Two's complement raw value.
+    pub signed: bool,
+    /// physical = raw * factor + offset.
+    pub factor: f64,
+    /// physical = raw * factor + offset.
+    pub offset: f64,
+    /// Lowest physical value allowed.
+    pub min: f64,
+    /// Highest physical value allowed.
+    pub max: f64,
+    /// Unit of the physical value.
+    pub unit: &'static str,
+    /// Database comment.
+    pub comment: &'static str,
+    /// This signal selects which multiplexed signals are present.
+    pub multiplexor: bool,
+    /// Present only when the multiplexor has this value.
+    pub mux_value: Option<u64>,
+    /// VAL_ table: raw value and label.
+    pub values: &'static [(i64, &'static str)],
+}
+
+/// One message of the database.
+#[derive(Debug)]
+pub struct MessageSpec {
+    /// 11-bit CAN id.
+    pub id: u16,
+    /// Name in the database.
+    pub name: &'static str,
+    /// Transmitting node.
+    pub sender: &'static str,
+    /// Database comment.
+    pub comment: &'static str,
+    /// GenMsgCycleTime, ms (for control-cycle groups: at the default control rate).
+    pub cycle_time_ms: u32,
+    /// 16-bit E2E data id mixed into the CHECKSUM.
+    pub data_id: u16,
+    /// Which part of the contract this message belongs to.
+    pub group: FrameGroup,
+    /// Every signal, COUNTER and CHECKSUM included.
+    pub signals: &'static [SignalSpec],
+}
+
+/// Payload length of every frame of the contract.
+pub const PAYLOAD_LEN: usize = 8;
+
+fn extract(raw: &[u8; 8], start: u8, size: u8) -> u64 {
+    let word = u64::from_le_bytes(*raw);
+    let mask = if size >= 64 { u64::MAX } else { (1u64 << size) - 1 };
+    (word >> start) & mask
+}
+
+fn insert(raw: &mut [u8; 8], start: u8, size: u8, bits: u64) {
+    let mut word = u64::from_le_bytes(*raw);
+    let mask = if size >= 64 { u64::MAX } else { (1u64 << size) - 1 };
+    word = (word & !(mask << start)) | ((bits & mask) << start);
+    *raw = word.to_le_bytes();
+}
+
+impl SignalSpec {
+    /// Smallest and largest raw value the bit field holds.
+    pub fn raw_limits(&self) -> (i64, i64) {
+        if self.signed {
+            (-(1i64 << (self.size - 1)), (1i64 << (self.size - 1)) - 1)
+        } else {
+            (0, (1i64 << self.size) - 1)
+        }
+    }
+
+    /// Physical step of one raw count.
+    pub fn resolution(&self) -> f64 {
+        self.factor.abs()
+    }
+
+    /// Raw wire value (sign-extended for signed signals).
+    pub fn raw(&self, payload: &[u8; 8]) -> i64 {
+        let bits = extract(payload, self.start_bit, self.size);
+        if self.signed && bits >> (self.size - 1) & 1 == 1 {
+            bits as i64 - (1i64 << self.size)
+        } else {
+            bits as i64
+        }
+    }
+
+    /// Physical value, whether or not a multiplexor selects it.
+    pub fn value(&self, payload: &[u8; 8]) -> f64 {
+        self.raw(payload) as f64 * self.factor + self.offset
+    }
+
+    /// Whether the multiplexor of `message` currently selects this signal.
+    pub fn is_selected(&self, payload: &[u8; 8], message: &MessageSpec) -> bool {
+        match (self.mux_value, message.multiplexor()) {
+            (None, _) => true,
+            (Some(wanted), Some(mux)) => mux.raw(payload) == wanted as i64,
+            (Some(_), None) => false,
+        }
+    }
+
+    /// Physical value when the multiplexor selects this signal.
+    pub fn value_if_selected(&self, payload: &[u8; 8], message: &MessageSpec) -> Option<f64> {
+        self.is_selected(payload, message).then(|| self.value(payload))
+    }
+
+    /// The raw value a physical value encodes to, range-checked against the database.
+    pub fn raw_for(&self, value: f64) -> Result<i64, EncodeError> {
+        // Half a count of slack, so a value printed by a decoder encodes back.
+        let slack = self.resolution() * 0.5;
+        if !value.is_finite() || value < self.min - slack || value > self.max + slack {
+            return Err(EncodeError::OutOfRange {
+                signal: self.name,
+                value,
+                min: self.min,
+                max: self.max,
+            });
+        }
+        let raw = ((value - self.offset) / self.factor).round() as i64;
+        let (lo, hi) = self.raw_limits();
+        Ok(raw.clamp(lo, hi))
+    }
+
+    /// Writes a raw value without checks; for value-table entries the generator proved fit.
+    pub fn set_raw_unchecked(&self, payload: &mut [u8; 8], raw: i64) {
+        insert(payload, self.start_bit, self.size, raw as u64);
+    }
+
+    /// Writes a physical value; the multiplexor must already select this signal.
+    pub fn set(
+        &self,
+        payload: &mut [u8; 8],
+        message: &MessageSpec,
+        value: f64,
+    ) -> Result<(), EncodeError> {
+        if !self.is_selected(payload, message) {
+            return Err(EncodeError::NotSelected {
+                signal: self.name,
+                message: message.name,
+            });
+        }
+        let raw = self.raw_for(value)?;
+        self.set_raw_unchecked(payload, raw);
+        Ok(())
+    }
+
+    /// Whether the decoded physical value lies within the database range.
+    pub fn in_range(&self, payload: &[u8; 8]) -> bool {
+        let value = self.value(payload);
+        let slack = self.resolution() * 1e-6;
+        value >= self.min - slack && value <= self.max + slack
+    }
+}
+
+impl MessageSpec {
+    /// The multiplexor signal, if the message has one.
+    pub fn multiplexor(&self) -> Option<&'static SignalSpec> {
+        self.signals.iter().find(|s| s.multiplexor)
+    }
+
+    /// A signal by name.
+    pub fn signal(&self, name: &str) -> Option<&'static SignalSpec> {
+        self.signals.iter().find(|s| s.name == name)
+    }
+
+    /// The E2E alive counter.
+    pub fn counter(&self) -> &'static SignalSpec {
+        self.signal("COUNTER")
+            .unwrap_or_else(|| unreachable!("codegen guarantees a COUNTER in {}", self.name))
+    }
+
+    /// Byte index of the E2E CHECKSUM.
+    pub fn checksum_byte(&self) -> usize {
+        let checksum = self
+            .signal("CHECKSUM")
+            .unwrap_or_else(|| unreachable!("codegen guarantees a CHECKSUM in {}", self.name));
+        usize::from(checksum.start_bit / 8)
+    }
+
+    /// Copies a payload after checking its length.
+    pub fn payload(&self, data: &[u8]) -> Result<[u8; 8], DecodeError> {
+        <[u8; 8]>::try_from(data).map_err(|_| DecodeError::WrongLength {
+            message: self.name,
+            expected: PAYLOAD_LEN,
+            actual: data.len(),
+        })
+    }
+
+    /// The signals present in this payload (multiplexing applied), with physical values.
+    pub fn decode_signals<'a>(
+        &'static self,
+        payload: &'a [u8; 8],
+    ) -> impl Iterator<Item = (&'static SignalSpec, f64)> + 'a {
+        self.signals
+            .iter()
+            .filter(|s| s.is_selected(payload, self))
+            .map(|s| (s, s.value(payload)))
+    }
+
+    /// The first signal present in the payload whose value lies outside its range.
+    pub fn first_out_of_range(&'static self, payload: &[u8; 8]) -> Option<&'static SignalSpec> {
+        self.signals
+            .iter()
+            .find(|s| s.is_selected(payload, self) && !s.in_range(payload))
+    }
+
+    /// Encodes named physical values (multiplexor first if any); names not given stay zero.
+    pub fn encode_named(&'static self, values: &[(&str, f64)]) -> Result<[u8; 8], EncodeError> {
+        let mut payload = [0u8; 8];
+        let lookup = |name: &str| {
+            self.signal(name).ok_or_else(|| EncodeError::UnknownSignal {
+                message: self.name,
+                signal: name.to_string(),
+            })
+        };
+        if let Some(mux) = self.multiplexor() {
+            if let Some((_, v)) = values.iter().find(|(n, _)| *n == mux.name) {
+                mux.set(&mut payload, self, *v)?;
+            }
+        }
+        for (name, value) in values {
+            let signal = lookup(name)?;
+            if !signal.multiplexor {
+                signal.set(&mut payload, self, *value)?;
+            }
+        }
+        Ok(payload)
+    }
+}
+
+/// The message with this id.
+pub fn message_by_id(id: u16) -> Option<&'static MessageSpec> {
+    crate::MESSAGES.iter().find(|m| m.id == id)
+}
+
+/// The message with this name.
+pub fn message_by_name(name: &str) -> Option<&'static MessageSpec> {
+    crate::MESSAGES.iter().find(|m| m.name == name)
+}

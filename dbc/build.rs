@@ -6,7 +6,9 @@ mod codegen;
 use std::path::PathBuf;
 
 fn main() {
-    let manifest = PathBuf::from(std::env::var_os("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR"));
+    let manifest = PathBuf::from(
+        std::env::var_os("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR"),
+    );
     let dbc_path = manifest.join("suspension.dbc");
     println!("cargo::rerun-if-changed={}", dbc_path.display());
     println!("cargo::rerun-if-changed=codegen.rs");
@@ -18,7 +20,8 @@ fn main() {
         Ok(source) => source,
         Err(e) => fail(&format!("{}: {e}", dbc_path.display())),
     };
-    let out = PathBuf::from(std::env::var_os("OUT_DIR").expect("cargo sets OUT_DIR")).join("codec.rs");
+    let out =
+        PathBuf::from(std::env::var_os("OUT_DIR").expect("cargo sets OUT_DIR")).join("codec.rs");
     if let Err(e) = std::fs::write(&out, source) {
         fail(&format!("cannot write {}: {e}", out.display()));
     }

@@ -79,7 +79,8 @@ impl E2eSender {
 pub struct E2eConfig {
     /// Largest accepted counter step (1 = no frame may be lost).
     pub max_delta: u8,
-    /// Consecutive frames (counter +1 each) needed to accept a sender again after a fault.
+    /// Frames with consecutive counters, after the one that jumped, needed to accept the
+    /// sender again (a value of 0 counts as 1).
     pub resync_frames: u8,
 }
 
@@ -128,7 +129,7 @@ enum Sync {
     Initial,
     /// Accepting, last accepted counter.
     Synced(u8),
-    /// After a jump: the run of consecutive counters so far and the last counter.
+    /// After a jump: consecutive counters seen since the anchor, and the last counter.
     Resync { run: u8, last: u8 },
 }
 
@@ -178,37 +179,25 @@ impl E2eReceiver {
                     Ok(counter)
                 }
                 d => {
+                    // The jumping frame only anchors a new run; it is never accepted.
                     self.state = Sync::Resync {
-                        run: 1,
+                        run: 0,
                         last: counter,
                     };
-                    self.resync_or(E2eError::Jump(d), counter)
+                    Err(E2eError::Jump(d))
                 }
             },
             Sync::Resync { run, last } => {
-                let run = if delta_from(last) == 1 { run + 1 } else { 1 };
-                self.state = Sync::Resync {
-                    run,
-                    last: counter,
-                };
-                self.resync_or(
-                    E2eError::Resynchronising {
-                        seen: run,
-                        needed: self.config.resync_frames,
-                    },
-                    counter,
-                )
+                let run = if delta_from(last) == 1 { run + 1 } else { 0 };
+                let needed = self.config.resync_frames.max(1);
+                if run >= needed {
+                    self.state = Sync::Synced(counter);
+                    Ok(counter)
+                } else {
+                    self.state = Sync::Resync { run, last: counter };
+                    Err(E2eError::Resynchronising { seen: run, needed })
+                }
             }
-        }
-    }
-
-    fn resync_or(&mut self, error: E2eError, counter: u8) -> Result<u8, E2eError> {
-        match self.state {
-            Sync::Resync { run, .. } if run >= self.config.resync_frames => {
-                self.state = Sync::Synced(counter);
-                Ok(counter)
-            }
-            _ => Err(error),
         }
     }
 }

@@ -72,13 +72,21 @@ pub const PAYLOAD_LEN: usize = 8;
 
 fn extract(raw: &[u8; 8], start: u8, size: u8) -> u64 {
     let word = u64::from_le_bytes(*raw);
-    let mask = if size >= 64 { u64::MAX } else { (1u64 << size) - 1 };
+    let mask = if size >= 64 {
+        u64::MAX
+    } else {
+        (1u64 << size) - 1
+    };
     (word >> start) & mask
 }
 
 fn insert(raw: &mut [u8; 8], start: u8, size: u8, bits: u64) {
     let mut word = u64::from_le_bytes(*raw);
-    let mask = if size >= 64 { u64::MAX } else { (1u64 << size) - 1 };
+    let mask = if size >= 64 {
+        u64::MAX
+    } else {
+        (1u64 << size) - 1
+    };
     word = (word & !(mask << start)) | ((bits & mask) << start);
     *raw = word.to_le_bytes();
 }
@@ -124,7 +132,8 @@ impl SignalSpec {
 
     /// Physical value when the multiplexor selects this signal.
     pub fn value_if_selected(&self, payload: &[u8; 8], message: &MessageSpec) -> Option<f64> {
-        self.is_selected(payload, message).then(|| self.value(payload))
+        self.is_selected(payload, message)
+            .then(|| self.value(payload))
     }
 
     /// The raw value a physical value encodes to, range-checked against the database.

@@ -1,0 +1,117 @@
+//! The generator refuses databases the codec cannot honour, naming the message and signal.
+
+#[path = "../codegen.rs"]
+#[allow(dead_code)]
+mod codegen;
+
+const DBC: &str = include_str!("../suspension.dbc");
+
+fn broken(from: &str, to: &str) -> String {
+    assert!(DBC.contains(from), "test edit does not apply: {from}");
+    let error = codegen::generate(&DBC.replacen(from, to, 1))
+        .err()
+        .unwrap_or_else(|| panic!("generator accepted the edit {from:?} -> {to:?}"));
+    error
+}
+
+#[test]
+fn the_shipped_database_generates() {
+    let source = codegen::generate(DBC).unwrap();
+    assert!(source.contains("pub struct StateBodyPos"));
+}
+
+#[test]
+fn motorola_byte_order_names_the_signal() {
+    let e = broken("BODY_HEAVE : 0|13@1-", "BODY_HEAVE : 0|13@0-");
+    assert!(
+        e.contains("STATE_BODY_POS") && e.contains("BODY_HEAVE") && e.contains("Motorola"),
+        "{e}"
+    );
+}
+
+#[test]
+fn overlapping_signals_are_named() {
+    let e = broken("BODY_PITCH : 13|13@1-", "BODY_PITCH : 12|13@1-");
+    assert!(
+        e.contains("STATE_BODY_POS") && e.contains("BODY_PITCH") && e.contains("overlaps"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_signal_past_the_payload_is_named() {
+    let e = broken("CMD_FORCE_SEAT : 0|12@1-", "CMD_FORCE_SEAT : 60|12@1-");
+    assert!(
+        e.contains("SUSP_CMD_SEAT") && e.contains("CMD_FORCE_SEAT"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_range_the_bits_cannot_hold_is_named() {
+    let e = broken(
+        "[-0.4096|0.4095] \"m\" SUSPD\n SG_ BODY_PITCH",
+        "[-0.5|0.5] \"m\" SUSPD\n SG_ BODY_PITCH",
+    );
+    assert!(
+        e.contains("BODY_HEAVE") && e.contains("not representable"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_missing_counter_is_named() {
+    let e = broken(
+        " SG_ COUNTER : 52|4@1+ (1,0) [0|14] \"\" ACTUATORS\n SG_ CHECKSUM : 56|8@1+ (1,0) [0|255] \"\" ACTUATORS\n\nBO_ 257",
+        " SG_ CHECKSUM : 56|8@1+ (1,0) [0|255] \"\" ACTUATORS\n\nBO_ 257",
+    );
+    assert!(
+        e.contains("SUSP_CMD_CORNERS") && e.contains("COUNTER"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_short_frame_is_named() {
+    let e = broken(
+        "BO_ 531 SENSOR_SEAT: 8 CHASSIS",
+        "BO_ 531 SENSOR_SEAT: 4 CHASSIS",
+    );
+    assert!(e.contains("SENSOR_SEAT") && e.contains("8 bytes"), "{e}");
+}
+
+#[test]
+fn a_missing_cycle_time_is_named() {
+    let e = broken("BA_ \"GenMsgCycleTime\" BO_ 784 20;\n", "");
+    assert!(
+        e.contains("EMU_STATUS") && e.contains("GenMsgCycleTime"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_shared_data_id_is_named() {
+    let e = broken(
+        "BA_ \"E2EDataID\" BO_ 257 4353;",
+        "BA_ \"E2EDataID\" BO_ 257 4352;",
+    );
+    assert!(
+        e.contains("SUSP_CMD_SEAT") && e.contains("E2EDataID"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_reserved_id_is_refused() {
+    let e = broken("BO_ 257 SUSP_CMD_SEAT", "BO_ 260 SUSP_CMD_SEAT");
+    assert!(e.contains("SUSP_CMD_SEAT") && e.contains("reserved"), "{e}");
+}
+
+#[test]
+fn a_syntax_error_is_reported() {
+    let e = broken(
+        "BO_ 512 STATE_BODY_POS: 8 CHASSIS",
+        "BO_ 512 STATE_BODY_POS 8 CHASSIS",
+    );
+    assert!(e.contains("parse"), "{e}");
+}

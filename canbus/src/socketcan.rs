@@ -1,0 +1,203 @@
+//! SocketCAN (`can0`, `vcan0`): the real path, Linux only.
+//!
+//! Receive timestamps come from the kernel (SO_TIMESTAMPNS) on CLOCK_REALTIME. Error frames
+//! are subscribed to and delivered as [`BusEvent::Fault`].
+
+use std::io;
+use std::os::fd::OwnedFd;
+use std::time::Duration;
+
+use socketcan::{EmbeddedFrame, Socket, SocketOptions};
+
+use crate::frame::{BusEvent, CanFault, CanFilter, CanFrame, CanId, Received};
+use crate::transport::{os_timeout, BusError, Transport, TransportStats};
+
+/// Writes wait at most this long for room in the transmit queue.
+const WRITE_TIMEOUT: Duration = Duration::from_millis(10);
+
+/// A raw CAN socket bound to one interface.
+#[derive(Debug)]
+pub struct SocketCanTransport {
+    socket: socketcan::CanSocket,
+    iface: String,
+    read_timeout: Option<Duration>,
+    stats: std::sync::Arc<Counters>,
+}
+
+#[derive(Debug, Default)]
+struct Counters {
+    sent: std::sync::atomic::AtomicU64,
+    received: std::sync::atomic::AtomicU64,
+}
+
+fn map_io(iface: &str, context: &str, e: io::Error) -> BusError {
+    match e.raw_os_error() {
+        Some(libc::ENODEV) => BusError::NoSuchInterface {
+            iface: iface.to_string(),
+        },
+        Some(libc::ENETDOWN) => BusError::LinkDown {
+            iface: iface.to_string(),
+        },
+        Some(libc::ENOBUFS) => BusError::TxQueueFull {
+            iface: iface.to_string(),
+        },
+        _ if e.kind() == io::ErrorKind::WouldBlock || e.kind() == io::ErrorKind::TimedOut => {
+            BusError::TxQueueFull {
+                iface: iface.to_string(),
+            }
+        }
+        _ => BusError::io(format!("{iface}: {context}"), e),
+    }
+}
+
+impl SocketCanTransport {
+    /// Opens a raw socket on `iface` with kernel RX timestamps and error frames enabled.
+    pub fn open(iface: &str) -> Result<Self, BusError> {
+        let socket = socketcan::CanSocket::open(iface).map_err(|e| map_io(iface, "open", e))?;
+        socket
+            .set_recv_timestamp(true)
+            .map_err(|e| map_io(iface, "enable RX timestamps", e))?;
+        socket
+            .set_error_filter_accept_all()
+            .map_err(|e| map_io(iface, "subscribe to error frames", e))?;
+        socket
+            .set_write_timeout(WRITE_TIMEOUT)
+            .map_err(|e| map_io(iface, "set write timeout", e))?;
+        Ok(Self {
+            socket,
+            iface: iface.to_string(),
+            read_timeout: None,
+            stats: Default::default(),
+        })
+    }
+
+    /// The interface name.
+    pub fn iface(&self) -> &str {
+        &self.iface
+    }
+
+    fn to_socketcan(frame: &CanFrame) -> Result<socketcan::CanFrame, BusError> {
+        let id: socketcan::Id = match frame.id() {
+            CanId::Standard(id) => socketcan::StandardId::new(id)
+                .map(socketcan::Id::Standard)
+                .ok_or_else(|| BusError::Unsupported(format!("standard id {id:#x}")))?,
+            CanId::Extended(id) => socketcan::ExtendedId::new(id)
+                .map(socketcan::Id::Extended)
+                .ok_or_else(|| BusError::Unsupported(format!("extended id {id:#x}")))?,
+        };
+        let built = if frame.is_remote() {
+            socketcan::CanFrame::new_remote(id, frame.dlc())
+        } else {
+            socketcan::CanFrame::new(id, frame.data())
+        };
+        built.ok_or_else(|| BusError::Unsupported(format!("frame {frame:?}")))
+    }
+
+    fn from_socketcan(frame: &socketcan::CanFrame) -> BusEvent {
+        match frame {
+            socketcan::CanFrame::Error(e) => {
+                let mut data = [0u8; 8];
+                let bytes = e.data();
+                data[..bytes.len()].copy_from_slice(bytes);
+                BusEvent::Fault(CanFault::new(e.error_bits(), data))
+            }
+            other => {
+                let id = match other.id() {
+                    socketcan::Id::Standard(id) => CanId::Standard(id.as_raw()),
+                    socketcan::Id::Extended(id) => CanId::Extended(id.as_raw()),
+                };
+                let built = if other.is_remote_frame() {
+                    CanFrame::remote(id, other.dlc())
+                } else {
+                    CanFrame::new(id, other.data())
+                };
+                // The kernel never hands out a classic frame above 8 bytes.
+                BusEvent::Frame(built.unwrap_or_else(|_| unreachable!("classic frame")))
+            }
+        }
+    }
+}
+
+impl Transport for SocketCanTransport {
+    fn send(&mut self, frame: &CanFrame) -> Result<(), BusError> {
+        let frame = Self::to_socketcan(frame)?;
+        self.socket
+            .write_frame(&frame)
+            .map_err(|e| map_io(&self.iface, "write", e))?;
+        self.stats
+            .sent
+            .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        Ok(())
+    }
+
+    fn recv_timeout(&mut self, timeout: Duration) -> Result<Option<Received>, BusError> {
+        let wanted = Some(os_timeout(timeout));
+        if self.read_timeout != wanted {
+            self.socket
+                .set_read_timeout(wanted)
+                .map_err(|e| map_io(&self.iface, "set read timeout", e))?;
+            self.read_timeout = wanted;
+        }
+        match self.socket.read_frame_with_timestamp() {
+            Ok((frame, timestamp)) => {
+                self.stats
+                    .received
+                    .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                Ok(Some(Received {
+                    event: Self::from_socketcan(&frame),
+                    kernel_timestamp: Some(timestamp),
+                }))
+            }
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut
+                ) =>
+            {
+                Ok(None)
+            }
+            Err(e) => Err(map_io(&self.iface, "read", e)),
+        }
+    }
+
+    fn set_filters(&mut self, filters: &[CanFilter]) -> Result<(), BusError> {
+        let result = if filters.is_empty() {
+            self.socket.set_filter_accept_all()
+        } else {
+            let kernel: Vec<socketcan::CanFilter> = filters
+                .iter()
+                .map(|f| socketcan::CanFilter::new(f.id, f.mask))
+                .collect();
+            self.socket.set_filters(&kernel)
+        };
+        result.map_err(|e| map_io(&self.iface, "set filters", e))
+    }
+
+    fn try_clone(&self) -> Result<Box<dyn Transport>, BusError> {
+        let dup = self
+            .socket
+            .as_raw_socket()
+            .try_clone()
+            .map_err(|e| map_io(&self.iface, "clone socket", e))?;
+        Ok(Box::new(Self {
+            socket: socketcan::CanSocket::from(OwnedFd::from(dup)),
+            iface: self.iface.clone(),
+            read_timeout: None,
+            stats: std::sync::Arc::clone(&self.stats),
+        }))
+    }
+
+    fn stats(&self) -> TransportStats {
+        use std::sync::atomic::Ordering::Relaxed;
+        TransportStats {
+            frames_sent: self.stats.sent.load(Relaxed),
+            frames_received: self.stats.received.load(Relaxed),
+            packets_lost: None,
+            malformed: 0,
+        }
+    }
+
+    fn describe(&self) -> String {
+        self.iface.clone()
+    }
+}

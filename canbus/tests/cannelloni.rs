@@ -1,5 +1,7 @@
 //! Golden byte vectors for the cannelloni v2 format, written from the format description.
 
+#![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
+
 use canbus::cannelloni::{parse_packet, push_frame, write_header, Header, PacketError, WireFrame};
 use canbus::{CanFault, CanFrame, CanId, FaultClass};
 use proptest::prelude::*;

@@ -1,5 +1,7 @@
 //! The in-process bus: broadcast to other ports, order kept, filters, faults, timeouts.
 
+#![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
+
 use std::time::Duration;
 
 use canbus::{BusEvent, CanFault, CanFilter, CanFrame, CanId, FaultClass, InProcessBus, Transport};

@@ -1,5 +1,7 @@
 //! The UDP transport within one process: delivery, batching, sequence gaps, bad packets.
 
+#![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
+
 use std::net::{SocketAddr, UdpSocket};
 use std::time::Duration;
 

@@ -1,5 +1,7 @@
 //! The bus-load budget, computed from the database's frames and cycle times.
 
+#![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
+
 use suspension_dbc::bus_load::{
     bits_per_second, default_control_rate_hz, markdown_table, worst_case_frame_bits,
     worst_case_load, MeasurementGroup,

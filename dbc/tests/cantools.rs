@@ -2,6 +2,8 @@
 //! decode what it encodes. The test installs cantools into a virtual environment under
 //! `target/` on first use.
 
+#![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
+
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};

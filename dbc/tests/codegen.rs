@@ -1,5 +1,7 @@
 //! The generator refuses databases the codec cannot honour, naming the message and signal.
 
+#![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
+
 #[path = "../codegen.rs"]
 #[allow(dead_code)]
 mod codegen;

@@ -1,5 +1,7 @@
 //! Decoding arbitrary bytes never panics, and typed setters keep their contract.
 
+#![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
+
 use proptest::prelude::*;
 use suspension_dbc::e2e::{E2eConfig, E2eReceiver};
 use suspension_dbc::{CmdMode, DecodeError, EncodeError, Message, SuspCmdCorners, MESSAGES};

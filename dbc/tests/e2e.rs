@@ -1,5 +1,7 @@
 //! E2E protection: CRC check value, single-bit flips, counter faults and resynchronisation.
 
+#![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
+
 use proptest::prelude::*;
 use suspension_dbc::e2e::{crc8_j1850, protect, E2eConfig, E2eError, E2eReceiver, E2eSender};
 use suspension_dbc::{MessageSpec, MESSAGES};

@@ -30,6 +30,5 @@ fn main() {
 fn fail(message: &str) -> ! {
     // cargo::error fails the build and shows the line to the user.
     println!("cargo::error={message}");
-    eprintln!("error: {message}");
     std::process::exit(1);
 }

@@ -1,7 +1,21 @@
-//! `plant-emulator`, the car on a bus: the 8-DOF nonlinear full-car model with a passenger
-//! seat, driven over a road profile, talking to `suspd` only through the frames of
-//! `suspension.dbc`. The model is built on the [`suspension_dbc`] codec and the [`canbus`]
-//! transports; this crate currently holds the shared contract only.
+//! `plant-emulator`: the car on a bus.
+//!
+//! The 8-DOF nonlinear full-car model with a passenger seat ([`model`]), its parameters
+//! ([`params`], a documented TOML file), roads ([`road`]), suspension devices and their
+//! watchdog ([`actuator`]), fixed-step RK4 integration ([`sim`]), the linearisation and modal
+//! analysis ([`linear`], [`modes`]) and the paper's performance indices ([`metrics`]). The
+//! maths does no I/O; the binary wraps it.
 
-pub use canbus;
-pub use suspension_dbc;
+pub mod actuator;
+pub mod linear;
+pub mod metrics;
+pub mod model;
+pub mod modes;
+pub mod params;
+pub mod road;
+pub mod sim;
+mod statics;
+pub mod wk;
+
+pub use model::{Car, Corner, DeviceForces, State};
+pub use params::CarParams;

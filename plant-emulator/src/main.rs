@@ -1,0 +1,152 @@
+//! plant-emulator: the car of the HIL bench.
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+use plant_emulator::modes::modes;
+use plant_emulator::road::{Drive, RoadSpec};
+use plant_emulator::{Car, CarParams};
+
+/// The 8-DOF nonlinear full-car model with a passenger seat.
+#[derive(Parser, Debug)]
+#[command(version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(clap::Args, Debug)]
+struct CarArgs {
+    /// Car parameter file (TOML; `plant-emulator params` prints the built-in one).
+    #[arg(long, value_name = "FILE")]
+    params: Option<PathBuf>,
+    /// Remove the seat: a 7-DOF car.
+    #[arg(long)]
+    no_seat: bool,
+}
+
+impl CarArgs {
+    fn car(&self) -> Result<Car> {
+        let mut params = match &self.params {
+            Some(path) => CarParams::from_file(path)?,
+            None => CarParams::default(),
+        };
+        if self.no_seat {
+            params.seat.enabled = false;
+        }
+        Ok(Car::new(params))
+    }
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Natural frequencies, damping ratios and shapes of the linearised car.
+    Modes {
+        #[command(flatten)]
+        car: CarArgs,
+        /// Print {"modes": [{"hz", "zeta", "label"}, ...]}.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Write a road profile per wheel as CSV (t,fl,fr,rl,rr).
+    Road {
+        /// paper-bumps, iso8608:A..H, sine:HZ:AMP, sweep:F0:F1:AMP, step:HEIGHT[:AT], csv:PATH.
+        #[arg(long)]
+        profile: RoadSpec,
+        /// Forward speed, m/s.
+        #[arg(long, default_value_t = 20.0)]
+        speed: f64,
+        /// Length, s (default: the profile's own: 24 s for paper-bumps, 60 s for iso8608).
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Random-road seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Samples per second.
+        #[arg(long, default_value_t = 1000.0)]
+        rate: f64,
+        /// Output file.
+        #[arg(long, value_name = "FILE")]
+        csv: PathBuf,
+        #[command(flatten)]
+        car: CarArgs,
+    },
+    /// Print the built-in car parameter file.
+    Params,
+}
+
+fn print_modes(car: &Car, json: bool) -> Result<()> {
+    let list = modes(car);
+    let mut out = std::io::stdout().lock();
+    if json {
+        serde_json::to_writer_pretty(&mut out, &serde_json::json!({ "modes": list }))?;
+        writeln!(out)?;
+    } else {
+        writeln!(out, "{:>9}  {:>6}  mode", "Hz", "zeta")?;
+        for m in &list {
+            writeln!(out, "{:>9.3}  {:>6.3}  {}", m.hz, m.zeta, m.label)?;
+        }
+    }
+    Ok(())
+}
+
+fn write_road(spec: &RoadSpec, drive: Drive, rate: f64, path: &PathBuf, car: &Car) -> Result<()> {
+    anyhow::ensure!(
+        rate.is_finite() && rate > 0.0,
+        "--rate {rate} must be above zero"
+    );
+    let g = &car.params().geometry;
+    let road = spec.build(drive, g.cg_to_front_axle + g.cg_to_rear_axle)?;
+    let file =
+        std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
+    let mut out = std::io::BufWriter::new(file);
+    writeln!(out, "t,fl,fr,rl,rr")?;
+    let samples = (drive.duration * rate).round() as u64;
+    for k in 0..=samples {
+        let t = k as f64 / rate;
+        let [fl, fr, rl, rr] = road.heights(t);
+        writeln!(out, "{t},{fl},{fr},{rl},{rr}")?;
+    }
+    out.flush()?;
+    Ok(())
+}
+
+fn try_main() -> Result<()> {
+    match Cli::parse().command {
+        Command::Modes { car, json } => print_modes(&car.car()?, json),
+        Command::Road {
+            profile,
+            speed,
+            duration,
+            seed,
+            rate,
+            csv,
+            car,
+        } => {
+            let duration = duration.unwrap_or_else(|| profile.default_duration());
+            let drive = Drive {
+                speed,
+                duration,
+                seed,
+            };
+            write_road(&profile, drive, rate, &csv, &car.car()?)
+        }
+        Command::Params => {
+            print!("{}", plant_emulator::params::DEFAULT_CAR_TOML);
+            Ok(())
+        }
+    }
+}
+
+fn main() -> ExitCode {
+    match try_main() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("plant-emulator: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -124,7 +124,7 @@ impl Actuators {
     pub fn advance(&mut self, t: f64, dt: f64) -> (DeviceForces, bool) {
         let mut tripped_now = false;
         if let Some(last) = self.last_command_at {
-            if self.watchdog == Watchdog::Ok && t - last > self.timeout + 1e-12 {
+            if self.watchdog == Watchdog::Ok && t - last >= self.timeout - 1e-12 {
                 self.watchdog = Watchdog::Tripped;
                 tripped_now = true;
             }

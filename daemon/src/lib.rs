@@ -1,9 +1,18 @@
 //! `suspd`, the active suspension controller daemon.
 //!
-//! It reads the chassis STATE (or SENSOR) frames of `suspension.dbc` from a CAN bus, runs a
-//! control law once per cycle and writes the actuator COMMAND frames. The control laws and
-//! the real-time runtime are built on the [`suspension_dbc`] codec and the [`canbus`]
-//! transports; this crate currently holds the shared contract only.
+//! It reads the chassis STATE frames of `suspension.dbc` from a CAN bus, runs a control law
+//! once per cycle and writes the actuator COMMAND frames.
+//!
+//! - [`laws`]: the control laws (pure code: passive, semi-active, skyhook, PID, SMC, LQR,
+//!   ANFSMC), allocation to the corners, saturation and rate limits.
+//! - [`vehicle`] and [`design_model`]: the controller's nominal model of the car.
+//! - [`frames`]: STATE frames in, COMMAND frames out, through the generated codec and E2E.
 
-pub use canbus;
-pub use suspension_dbc;
+pub mod design_model;
+pub mod frames;
+pub mod laws;
+pub mod measurement;
+pub mod vehicle;
+
+pub use measurement::{Command, CornerMode, Measurement};
+pub use vehicle::Vehicle;

@@ -1,6 +1,12 @@
-//! The bench: tools and tests that run the real processes on a real or emulated bus.
+//! The bench: the closed loop in process and across processes, bus tools, comparisons.
 //!
+//! - [`lockstep`]: plant and controller exchanging real frames over the in-process bus.
+//! - [`compare`]: every law on one road: Table I, JSON, plots, robustness.
 //! - `bus-peer`: sends, receives or echoes numbered frames on any bus, printing a JSON
 //!   summary; the cross-process transport tests and the frame-latency anchor use it.
 
+pub mod compare;
+pub mod lockstep;
 pub mod numbered;
+pub mod paper;
+pub mod plot;

@@ -1,0 +1,305 @@
+//! Gains and structure of every law, with documented defaults. All channel arrays are in
+//! the order heave, pitch, roll, seat.
+
+use serde::{Deserialize, Serialize};
+
+/// Every law's settings.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LawConfig {
+    /// Clipped continuous skyhook on variable dampers.
+    pub semi_active: SemiActiveConfig,
+    /// Active skyhook.
+    pub skyhook: SkyhookConfig,
+    /// PID per channel.
+    pub pid: PidConfig,
+    /// Sliding mode (both boundary layers).
+    pub smc: SmcConfig,
+    /// LQR.
+    pub lqr: LqrConfig,
+    /// ANFSMC.
+    pub anfsmc: AnfsmcConfig,
+}
+
+/// Semi-active skyhook.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SemiActiveConfig {
+    /// Skyhook damping per corner, N s/m: the damper is asked for −c_sky·v_body.
+    pub skyhook_damping: f64,
+    /// Softest setting the law uses in bump (compression), N s/m (at least the damper's own
+    /// minimum): where the skyhook force cannot be made, the damper goes this soft.
+    pub soft_damping: f64,
+    /// Softest setting in rebound (extension), N s/m.
+    pub soft_rebound_damping: f64,
+}
+
+impl Default for SemiActiveConfig {
+    fn default() -> Self {
+        SemiActiveConfig {
+            skyhook_damping: 6000.0,
+            soft_damping: 500.0,
+            soft_rebound_damping: 1500.0,
+        }
+    }
+}
+
+/// Active skyhook: per channel F = −c·ẏ − k·y, plus cancelling part of the passive damper.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SkyhookConfig {
+    /// Sky damping per channel (N s/m, N m s/rad).
+    pub damping: [f64; 4],
+    /// Sky spring per channel (N/m, N m/rad).
+    pub stiffness: [f64; 4],
+    /// Fraction of the nominal passive damper force cancelled.
+    pub damper_cancel: f64,
+}
+
+impl Default for SkyhookConfig {
+    fn default() -> Self {
+        SkyhookConfig {
+            damping: [12_000.0, 15_000.0, 5_000.0, 1_500.0],
+            stiffness: [0.0; 4],
+            damper_cancel: 0.8,
+        }
+    }
+}
+
+/// PID per channel on the output (reference zero).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PidConfig {
+    /// Proportional gains.
+    pub kp: [f64; 4],
+    /// Integral gains.
+    pub ki: [f64; 4],
+    /// Derivative gains.
+    pub kd: [f64; 4],
+    /// Bound on each integrator's contribution, as a fraction of the channel's force reach.
+    pub integral_limit: f64,
+}
+
+impl Default for PidConfig {
+    fn default() -> Self {
+        PidConfig {
+            kp: [20_000.0, 20_000.0, 8_000.0, 3_000.0],
+            ki: [0.0; 4],
+            kd: [10_000.0, 12_000.0, 4_000.0, 1_200.0],
+            integral_limit: 0.2,
+        }
+    }
+}
+
+/// Equivalent control shared by SMC and ANFSMC: cancel these fractions of the nominal passive
+/// spring and damper forces on each channel.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EquivalentControl {
+    /// Fraction of the spring force cancelled, per channel.
+    pub spring_cancel: [f64; 4],
+    /// Fraction of the damper force cancelled, per channel.
+    pub damper_cancel: [f64; 4],
+}
+
+impl Default for EquivalentControl {
+    fn default() -> Self {
+        EquivalentControl {
+            spring_cancel: [0.5, 0.5, 0.5, 0.5],
+            damper_cancel: [0.9, 0.9, 0.9, 0.9],
+        }
+    }
+}
+
+/// Sliding mode: s = ė + λe, u = u_eq − M k sat(s/φ) (or tanh).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SmcConfig {
+    /// Equivalent control.
+    pub equivalent: EquivalentControl,
+    /// Surface slope λ per channel, 1/s.
+    pub lambda: [f64; 4],
+    /// Switching gain per channel, as an acceleration (m/s², rad/s²).
+    pub k: [f64; 4],
+    /// Boundary layer width φ per channel (m/s, rad/s).
+    pub boundary: [f64; 4],
+}
+
+impl Default for SmcConfig {
+    fn default() -> Self {
+        SmcConfig {
+            equivalent: EquivalentControl::default(),
+            lambda: [4.0, 4.0, 4.0, 4.0],
+            k: [3.0, 3.0, 4.0, 3.0],
+            boundary: [0.3, 0.3, 0.3, 0.3],
+        }
+    }
+}
+
+/// LQR weights on the design model; costs are per unit of each quantity squared.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LqrConfig {
+    /// On heave, pitch, roll, seat displacement.
+    pub displacement: [f64; 4],
+    /// On their rates.
+    pub velocity: [f64; 4],
+    /// On their accelerations.
+    pub acceleration: [f64; 4],
+    /// On each suspension deflection.
+    pub travel: f64,
+    /// On each wheel's heave (tyre deflection with the road at zero).
+    pub tyre: f64,
+    /// On each corner force, per N².
+    pub corner_force: f64,
+    /// On the seat force, per N².
+    pub seat_force: f64,
+    /// Drop the feedback of absolute wheel heave: on a real road it is road height plus tyre
+    /// deflection, and the design model (road at zero) would read the road as tyre load.
+    pub ignore_wheel_position: bool,
+}
+
+impl Default for LqrConfig {
+    fn default() -> Self {
+        // Tuned on paper-bumps with the same sweep effort as the other laws; see README.
+        LqrConfig {
+            displacement: [1.0e6, 3.0e6, 3.0e6, 1.0e6],
+            velocity: [3.0e5, 3.0e5, 3.0e4, 3.0e4],
+            acceleration: [30.0, 30.0, 30.0, 30.0],
+            travel: 1.0e4,
+            tyre: 1.0e4,
+            corner_force: 3.0e-5,
+            seat_force: 3.0e-5,
+            ignore_wheel_position: true,
+        }
+    }
+}
+
+/// ANFSMC: per channel, inputs e and ė with Gaussian sets, product firing strengths, rule
+/// consequents w_l k tanh((ė + λ_l e + c_l)/ψ_l), weighted-average defuzzification, online
+/// gradient descent on J = ½e² with ∂y/∂u ≈ r.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AnfsmcConfig {
+    /// Equivalent control.
+    pub equivalent: EquivalentControl,
+    /// Gaussian sets per input (rules = sets²).
+    pub sets: usize,
+    /// Scale of e per channel (m, rad): the outer set centres sit at ±1 scale.
+    pub error_scale: [f64; 4],
+    /// Scale of ė per channel (m/s, rad/s).
+    pub rate_scale: [f64; 4],
+    /// Initial width of every set, in scale units.
+    pub sigma: f64,
+    /// Output gain k per channel, as an acceleration (m/s², rad/s²).
+    pub k: [f64; 4],
+    /// Initial λ of every rule per channel, 1/s.
+    pub lambda: [f64; 4],
+    /// Initial ψ of every rule per channel (m/s, rad/s).
+    pub psi: [f64; 4],
+    /// Initial λ of the rules on the outer e sets, as a multiple of `lambda` (rules between
+    /// scale linearly with the set centre): below 1, large excursions are regulated softly
+    /// and leave rattle space for the road.
+    pub outer_error_lambda: f64,
+    /// Initial w of the rules on the outer ė sets (rules between scale linearly).
+    pub outer_rate_weight: f64,
+    /// Learning rates.
+    pub rates: LearningRates,
+    /// ∂y/∂u ≈ r, the plant's input sensitivity sign and size (per unit of normalised force).
+    pub r: f64,
+    /// Leakage pulling every parameter back to its initial value, 1/s.
+    pub leakage: f64,
+    /// Adapted parameters stay within these bounds.
+    pub bounds: AnfsmcBounds,
+}
+
+/// Gradient step sizes per parameter group.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LearningRates {
+    /// Set centres g.
+    pub g: f64,
+    /// Set widths σ.
+    pub sigma: f64,
+    /// Consequent weights w.
+    pub w: f64,
+    /// Surface slopes λ.
+    pub lambda: f64,
+    /// Surface offsets c.
+    pub c: f64,
+    /// Boundary widths ψ.
+    pub psi: f64,
+}
+
+impl Default for LearningRates {
+    fn default() -> Self {
+        // The surface offset c learns slowly: fast, it biases the surface and costs
+        // acceleration.
+        LearningRates {
+            g: 0.5,
+            sigma: 0.5,
+            w: 5.0,
+            lambda: 10.0,
+            c: 0.02,
+            psi: 0.5,
+        }
+    }
+}
+
+/// Bounds of the adapted parameters (relative ones are multiples of the initial value).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AnfsmcBounds {
+    /// Consequent weight w range.
+    pub w: (f64, f64),
+    /// λ range as multiples of the initial λ.
+    pub lambda: (f64, f64),
+    /// ψ range as multiples of the initial ψ.
+    pub psi: (f64, f64),
+    /// σ range, scale units.
+    pub sigma: (f64, f64),
+    /// |c| limit as a multiple of the initial ψ.
+    pub c: f64,
+    /// How far a set centre may move, scale units.
+    pub g: f64,
+}
+
+impl Default for AnfsmcBounds {
+    fn default() -> Self {
+        AnfsmcBounds {
+            w: (0.2, 3.0),
+            lambda: (0.25, 4.0),
+            psi: (0.25, 4.0),
+            sigma: (0.2, 3.0),
+            c: 0.5,
+            g: 0.5,
+        }
+    }
+}
+
+impl Default for AnfsmcConfig {
+    fn default() -> Self {
+        // Found by a random search on paper-bumps with adaptation off (scored on the worst
+        // margin to the paper's reductions, travel kept below 0.148 m), then the learning
+        // rates above; frozen for every other road.
+        AnfsmcConfig {
+            equivalent: EquivalentControl {
+                spring_cancel: [0.3372, 0.5329, 0.6263, 0.4395],
+                damper_cancel: [0.6269, 0.8018, 0.8968, 0.8036],
+            },
+            sets: 3,
+            error_scale: [0.06793, 0.006007, 0.03981, 0.01228],
+            rate_scale: [0.1814, 0.9535, 0.2705, 0.2541],
+            sigma: 0.6,
+            k: [7.748, 4.972, 3.733, 0.9074],
+            lambda: [3.823, 3.934, 1.888, 3.637],
+            psi: [0.4735, 0.333, 0.6391, 0.129],
+            outer_error_lambda: 2.0,
+            outer_rate_weight: 0.397,
+            rates: LearningRates::default(),
+            r: 1.0,
+            leakage: 0.05,
+            bounds: AnfsmcBounds::default(),
+        }
+    }
+}

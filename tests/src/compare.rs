@@ -1,0 +1,287 @@
+//! Every law on the same road and car: the paper's Table I and beyond, robustness to plant
+//! changes, and the plots of the paper's figures.
+
+use std::fmt::Write as _;
+
+use plant_emulator::metrics::{Metrics, OutputMetrics};
+use plant_emulator::road::{Drive, RoadSpec};
+use plant_emulator::CarParams;
+use suspd::laws::{LawConfig, LawName};
+use suspd::Vehicle;
+
+use crate::lockstep::{run, RunError, RunSpec, Trace};
+use crate::paper;
+
+/// What every run of a comparison shares.
+#[derive(Debug, Clone)]
+pub struct Bench {
+    /// The road.
+    pub road: RoadSpec,
+    /// Speed, duration, seed.
+    pub drive: Drive,
+    /// The plant's car.
+    pub car: CarParams,
+    /// The controller's nominal vehicle.
+    pub vehicle: Vehicle,
+    /// Law gains.
+    pub laws: LawConfig,
+    /// Control rate, Hz.
+    pub control_rate_hz: f64,
+}
+
+impl Bench {
+    /// The default car, vehicle and gains at 500 Hz on a road.
+    pub fn new(road: RoadSpec, speed: f64, seed: u64, duration: Option<f64>) -> Self {
+        let duration = duration.unwrap_or_else(|| road.default_duration());
+        Bench {
+            road,
+            drive: Drive {
+                speed,
+                duration,
+                seed,
+            },
+            car: CarParams::default(),
+            vehicle: Vehicle::default(),
+            laws: LawConfig::default(),
+            control_rate_hz: 500.0,
+        }
+    }
+
+    /// The run of one law.
+    pub fn spec(&self, law: LawName) -> RunSpec {
+        RunSpec {
+            law,
+            road: self.road.clone(),
+            drive: self.drive,
+            car: self.car.clone(),
+            vehicle: self.vehicle.clone(),
+            laws: self.laws.clone(),
+            control_rate_hz: self.control_rate_hz,
+        }
+    }
+}
+
+/// One law's result.
+#[derive(Debug)]
+pub struct LawResult {
+    /// The law.
+    pub law: LawName,
+    /// Its indices.
+    pub metrics: Metrics,
+    /// Its motion.
+    pub trace: Trace,
+}
+
+/// Runs the laws in order; `progress(law, runs_done, fraction_of_this_one)`.
+pub fn run_all(
+    bench: &Bench,
+    laws: &[LawName],
+    mut progress: impl FnMut(LawName, usize, f64),
+) -> Result<Vec<LawResult>, RunError> {
+    laws.iter()
+        .enumerate()
+        .map(|(i, &law)| {
+            let outcome = run(&bench.spec(law), |f| progress(law, i, f))?;
+            Ok(LawResult {
+                law,
+                metrics: outcome.metrics,
+                trace: outcome.trace,
+            })
+        })
+        .collect()
+}
+
+fn outputs(m: &Metrics) -> [OutputMetrics; 4] {
+    [m.seat, m.heave, m.pitch, m.roll]
+}
+
+/// `table1.json`: `{"road", "controllers": {"<law>": metrics}}`.
+pub fn table_json(road: &str, results: &[LawResult]) -> serde_json::Value {
+    let mut controllers = serde_json::Map::new();
+    for r in results {
+        controllers.insert(
+            r.law.as_str().to_string(),
+            serde_json::to_value(r.metrics).unwrap_or_default(),
+        );
+    }
+    serde_json::json!({ "road": road, "controllers": controllers })
+}
+
+fn reduction(ours: f64, passive: f64) -> f64 {
+    100.0 * (1.0 - ours / passive)
+}
+
+/// `table1.md`: the paper's Table I layout with the paper's figures beside ours.
+pub fn table_markdown(road: &str, bench: &Bench, results: &[LawResult]) -> String {
+    let mut md = String::new();
+    let _ = writeln!(md, "# Table I: {road}\n");
+    let _ = writeln!(
+        md,
+        "Road `{road}` at {} m/s for {} s (seed {}), plant step {} ms, control rate {} Hz, lockstep over the in-process bus with real frames. Our car's parameters are not the paper's, so absolute values differ; the reductions against passive are the comparable figures. Paper figures are given for passive and ANFSMC (the paper's semi-active row is not reproduced here).\n",
+        bench.drive.speed, bench.drive.duration, bench.drive.seed, 1e3 * bench.car.simulation.plant_step, bench.control_rate_hz
+    );
+    let Some(passive) = results.iter().find(|r| r.law == LawName::Passive) else {
+        return md;
+    };
+    let passive_out = outputs(&passive.metrics);
+    for (o, name) in paper::OUTPUTS.iter().enumerate() {
+        let unit = if o >= 2 { "rad" } else { "m" };
+        let _ = writeln!(md, "## {name}\n");
+        let _ = writeln!(md, "| law | peak ({unit}) | RMS disp ({unit}) | RMS acc ({unit}/s²) | PI | paper peak | paper RMS disp | paper RMS acc | paper PI |");
+        let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
+        for r in results {
+            let v = outputs(&r.metrics)[o];
+            let figures = match r.law {
+                LawName::Passive => Some(paper::PASSIVE[o]),
+                LawName::Anfsmc => Some(paper::ANFSMC[o]),
+                _ => None,
+            };
+            let paper_cols = figures.map_or("| | | | ".to_string(), |p| {
+                format!(
+                    "| {:.4} | {:.4} | {:.4} | {:.4} ",
+                    p.peak,
+                    p.rms_disp,
+                    p.rms_acc,
+                    p.pi()
+                )
+            });
+            let _ = writeln!(
+                md,
+                "| {} | {:.4} | {:.4} | {:.4} | {:.4} {paper_cols}|",
+                r.law, v.peak_disp, v.rms_disp, v.rms_acc, v.pi
+            );
+        }
+        let _ = writeln!(md);
+    }
+    let _ = writeln!(md, "## RMS reductions against passive (%)\n");
+    let _ = writeln!(md, "| law | seat disp | seat acc | heave disp | heave acc | pitch disp | pitch acc | roll disp | roll acc |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
+    for r in results {
+        let mut row = format!("| {} |", r.law);
+        for (v, p) in outputs(&r.metrics).iter().zip(&passive_out) {
+            let _ = write!(
+                row,
+                " {:.1} | {:.1} |",
+                reduction(v.rms_disp, p.rms_disp),
+                reduction(v.rms_acc, p.rms_acc)
+            );
+        }
+        let _ = writeln!(md, "{row}");
+    }
+    let mut row = "| paper ANFSMC |".to_string();
+    for (d, a) in paper::anfsmc_reductions() {
+        let _ = write!(row, " {d:.1} | {a:.1} |");
+    }
+    let _ = writeln!(md, "{row}\n");
+    let _ = writeln!(md, "## Beyond the paper\n");
+    let _ = writeln!(
+        md,
+        "Rattle space ±{} m. Device force: the active force, or the variable damper's force.\n",
+        bench.car.suspension.rattle_space
+    );
+    let _ = writeln!(md, "| law | travel peak (m) | tyre load RMS / static | peak device force (N) | mean device power (W) | seat Wk RMS (m/s²) | seat VDV (m/s^1.75) |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|");
+    for r in results {
+        let m = &r.metrics;
+        let _ = writeln!(
+            md,
+            "| {} | {:.4} | {:.3} | {:.0} | {:.0} | {:.4} | {:.4} |",
+            r.law,
+            m.travel_peak,
+            m.tyre_load_ratio,
+            m.force_peak,
+            m.power_mean,
+            m.seat_wk_rms,
+            m.seat_vdv
+        );
+    }
+    md
+}
+
+/// One plant perturbation and how ANFSMC fared on it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobustnessRow {
+    /// What changed.
+    pub perturbation: String,
+    /// Passive RMS heave on the changed car, m.
+    pub passive_rms_heave: f64,
+    /// ANFSMC RMS heave on the changed car, m.
+    pub anfsmc_rms_heave: f64,
+    /// RMS heave reduction, %.
+    pub reduction: f64,
+    /// That reduction as a share of the nominal car's, %.
+    pub retained: f64,
+    /// Every index finite and the body never beyond a metre.
+    pub stable: bool,
+}
+
+/// The perturbations: body mass ±20 %, damper rates ±30 %, spring rates ±30 %.
+pub fn perturbations() -> Vec<(String, Box<dyn Fn(&mut CarParams)>)> {
+    let mut out: Vec<(String, Box<dyn Fn(&mut CarParams)>)> =
+        vec![("nominal".into(), Box::new(|_: &mut CarParams| {}))];
+    for f in [1.2, 0.8] {
+        out.push((
+            format!("body mass {:+.0} %", 100.0 * (f - 1.0)),
+            Box::new(move |p: &mut CarParams| p.body.mass *= f),
+        ));
+    }
+    for f in [1.3, 0.7] {
+        out.push((
+            format!("damper rates {:+.0} %", 100.0 * (f - 1.0)),
+            Box::new(move |p: &mut CarParams| p.suspension.damping *= f),
+        ));
+        out.push((
+            format!("spring rates {:+.0} %", 100.0 * (f - 1.0)),
+            Box::new(move |p: &mut CarParams| {
+                p.suspension.front_stiffness *= f;
+                p.suspension.rear_stiffness *= f;
+            }),
+        ));
+    }
+    out
+}
+
+/// Runs passive and ANFSMC on each perturbed plant, the controller tuned for nominal.
+pub fn robustness(bench: &Bench) -> Result<Vec<RobustnessRow>, RunError> {
+    let mut rows: Vec<RobustnessRow> = Vec::new();
+    for (name, perturb) in perturbations() {
+        let mut b = bench.clone();
+        perturb(&mut b.car);
+        let passive = run(&b.spec(LawName::Passive), |_| {})?.metrics;
+        let anfsmc = run(&b.spec(LawName::Anfsmc), |_| {})?.metrics;
+        let reduction = reduction(anfsmc.heave.rms_disp, passive.heave.rms_disp);
+        let nominal = rows.first().map_or(reduction, |r| r.reduction);
+        let finite = serde_json::to_value(anfsmc)
+            .map(|v| v.to_string())
+            .is_ok_and(|s| !s.contains("null"));
+        rows.push(RobustnessRow {
+            perturbation: name,
+            passive_rms_heave: passive.heave.rms_disp,
+            anfsmc_rms_heave: anfsmc.heave.rms_disp,
+            reduction,
+            retained: 100.0 * reduction / nominal,
+            stable: finite && anfsmc.heave.peak_disp < 1.0,
+        });
+    }
+    Ok(rows)
+}
+
+/// `robustness.md`.
+pub fn robustness_markdown(road: &str, rows: &[RobustnessRow]) -> String {
+    let mut md = format!(
+        "# Robustness: ANFSMC tuned for the nominal car, on changed plants ({road})\n\n| plant | passive RMS heave (m) | ANFSMC RMS heave (m) | reduction (%) | of nominal reduction (%) | stable |\n|---|---|---|---|---|---|\n"
+    );
+    for r in rows {
+        let _ = writeln!(
+            md,
+            "| {} | {:.5} | {:.5} | {:.1} | {:.1} | {} |",
+            r.perturbation,
+            r.passive_rms_heave,
+            r.anfsmc_rms_heave,
+            r.reduction,
+            r.retained,
+            if r.stable { "yes" } else { "no" }
+        );
+    }
+    md
+}

@@ -180,7 +180,7 @@ impl Vehicle {
         if !(self.max_damping.is_finite() && self.max_damping >= self.min_damping) {
             return Err(("max_damping", self.max_damping));
         }
-        if self.has_seat() && !(self.seat_spring > 0.0) {
+        if self.has_seat() && (self.seat_spring.is_nan() || self.seat_spring <= 0.0) {
             return Err(("seat_spring", self.seat_spring));
         }
         for (key, v) in [("seat_x", self.seat_x), ("seat_y", self.seat_y)] {

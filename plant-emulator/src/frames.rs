@@ -33,14 +33,11 @@ impl StateEncoder {
 
     fn fill(&mut self, spec: &'static MessageSpec, values: [f64; 4], index: usize) -> CanFrame {
         let mut payload = [0u8; 8];
-        let mut n = 0;
-        for signal in spec
+        let signals = spec
             .signals
             .iter()
-            .filter(|s| s.name != "COUNTER" && s.name != "CHECKSUM")
-        {
-            let v = values[n];
-            n += 1;
+            .filter(|s| s.name != "COUNTER" && s.name != "CHECKSUM");
+        for (signal, v) in signals.zip(values) {
             let clipped = if v.is_finite() {
                 v.clamp(signal.min, signal.max)
             } else {

@@ -215,10 +215,12 @@ pub struct RobustnessRow {
     pub stable: bool,
 }
 
+/// A named change to the plant's parameters.
+pub type Perturbation = (String, Box<dyn Fn(&mut CarParams)>);
+
 /// The perturbations: body mass ±20 %, damper rates ±30 %, spring rates ±30 %.
-pub fn perturbations() -> Vec<(String, Box<dyn Fn(&mut CarParams)>)> {
-    let mut out: Vec<(String, Box<dyn Fn(&mut CarParams)>)> =
-        vec![("nominal".into(), Box::new(|_: &mut CarParams| {}))];
+pub fn perturbations() -> Vec<Perturbation> {
+    let mut out: Vec<Perturbation> = vec![("nominal".into(), Box::new(|_: &mut CarParams| {}))];
     for f in [1.2, 0.8] {
         out.push((
             format!("body mass {:+.0} %", 100.0 * (f - 1.0)),

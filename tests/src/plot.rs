@@ -142,8 +142,19 @@ pub fn line_plot(title: &str, x_label: &str, y_label: &str, series: &[Series<'_>
             svg,
             r#"<polyline fill="none" stroke="{colour}" stroke-width="1.4" points="{points}"/>"#
         );
+    }
+    // The legend last, on a white box, so no line runs through it.
+    let legend_x = width - right - 178.0;
+    let _ = writeln!(
+        svg,
+        r##"<rect x="{legend_x}" y="{}" width="170" height="{}" fill="white" fill-opacity="0.9" stroke="#bbbbbb"/>"##,
+        top + 6.0,
+        18.0 * series.len() as f64 + 8.0
+    );
+    for (i, s) in series.iter().enumerate() {
+        let colour = COLOURS[i % COLOURS.len()];
         let ly = top + 18.0 + 18.0 * i as f64;
-        let lx = width - right - 170.0;
+        let lx = legend_x + 8.0;
         let _ = writeln!(
             svg,
             r#"<line x1="{lx}" y1="{ly}" x2="{}" y2="{ly}" stroke="{colour}" stroke-width="3"/>"#,

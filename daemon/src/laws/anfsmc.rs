@@ -33,6 +33,13 @@ use super::{ControlLaw, LawName};
 use crate::measurement::{Command, CornerMode, Measurement};
 use crate::vehicle::Vehicle;
 
+/// tanh through one `exp_m1`, clamped where it is ±1 to double precision anyway.
+fn tanh(x: f64) -> f64 {
+    let x = x.clamp(-19.0, 19.0);
+    let e = (2.0 * x).exp_m1();
+    e / (e + 2.0)
+}
+
 /// One channel's network. All storage is allocated at construction.
 #[derive(Debug, Clone)]
 pub struct Network {
@@ -114,11 +121,11 @@ impl Network {
 
     /// u_net for normalised inputs `x` and physical (e, ė); fills the scratch for adaptation.
     fn output(&mut self, x: [f64; 2], e: f64, e_rate: f64) -> f64 {
-        for input in 0..2 {
+        for (input, &xi) in x.iter().enumerate() {
             for j in 0..self.sets {
-                let d = x[input] - self.g[input][j];
+                let d = xi - self.g[input][j];
                 let sg = self.sigma[input][j];
-                self.mu[input][j] = (-d * d / (2.0 * sg * sg)).exp();
+                self.mu[input][j] = (-0.5 * d * d / (sg * sg)).exp();
             }
         }
         let mut total = 0.0;
@@ -128,7 +135,7 @@ impl Network {
                 let l = a * self.sets + b;
                 let alpha = self.mu[0][a] * self.mu[1][b];
                 let s = e_rate + self.lambda[l] * e + self.c[l];
-                let h = (s / self.psi[l]).tanh();
+                let h = tanh(s / self.psi[l]);
                 self.alpha[l] = alpha;
                 self.s[l] = s;
                 self.h[l] = h;
@@ -151,55 +158,65 @@ impl Network {
         if total < 1e-300 {
             return;
         }
+        let inv_total = 1.0 / total;
         let q_mean: f64 = (0..self.alpha.len())
             .map(|l| self.alpha[l] * self.w[l] * self.h[l])
             .sum::<f64>()
-            / total;
+            * inv_total;
         let grad = x[0] * config.r; // ∂J/∂u
         let leak = config.leakage;
         let psi0 = config.psi[channel];
         let lambda0 = config.lambda[channel];
-        for a in 0..self.sets {
-            for b in 0..self.sets {
-                let l = a * self.sets + b;
-                let abar = self.alpha[l] / total;
-                let (w, h, s, psi) = (self.w[l], self.h[l], self.s[l], self.psi[l]);
-                let sech2 = 1.0 - h * h;
-                let du_dw = -abar * h;
-                let du_dlambda = -abar * w * sech2 * e / psi;
-                let du_dc = -abar * w * sech2 / psi;
-                let du_dpsi = abar * w * sech2 * s / (psi * psi);
-                let init = &self.initial;
-                self.w[l] = (w - dt * (rates.w * grad * du_dw + leak * (w - init.w[l])))
-                    .clamp(bounds.w.0, bounds.w.1);
-                self.lambda[l] = (self.lambda[l]
-                    - dt * (rates.lambda * grad * du_dlambda
-                        + leak * (self.lambda[l] - init.lambda[l])))
-                    .clamp(bounds.lambda.0 * lambda0, bounds.lambda.1 * lambda0);
-                self.c[l] = (self.c[l] - dt * (rates.c * grad * du_dc + leak * self.c[l]))
-                    .clamp(-bounds.c * psi0, bounds.c * psi0);
-                self.psi[l] = (psi
-                    - dt * (rates.psi * grad * du_dpsi + leak * (psi - init.psi[l])))
-                    .clamp(bounds.psi.0 * psi0, bounds.psi.1 * psi0);
-            }
+        // Step sizes of this cycle, hoisted out of the rule loop.
+        let (step_w, step_lambda, step_c, step_psi) = (
+            dt * rates.w * grad,
+            dt * rates.lambda * grad,
+            dt * rates.c * grad,
+            dt * rates.psi * grad,
+        );
+        let pull = dt * leak;
+        let (lambda_lo, lambda_hi) = (bounds.lambda.0 * lambda0, bounds.lambda.1 * lambda0);
+        let (psi_lo, psi_hi) = (bounds.psi.0 * psi0, bounds.psi.1 * psi0);
+        let c_max = bounds.c * psi0;
+        let init = &self.initial;
+        for l in 0..self.alpha.len() {
+            let abar = self.alpha[l] * inv_total;
+            let (w, h, s, psi, lambda, c) = (
+                self.w[l],
+                self.h[l],
+                self.s[l],
+                self.psi[l],
+                self.lambda[l],
+                self.c[l],
+            );
+            let inv_psi = 1.0 / psi;
+            let common = abar * w * (1.0 - h * h) * inv_psi;
+            // ∂u/∂w = −ᾱh, ∂u/∂λ = −common·e, ∂u/∂c = −common, ∂u/∂ψ = common·s/ψ.
+            self.w[l] =
+                (w + step_w * abar * h - pull * (w - init.w[l])).clamp(bounds.w.0, bounds.w.1);
+            self.lambda[l] = (lambda + step_lambda * common * e - pull * (lambda - init.lambda[l]))
+                .clamp(lambda_lo, lambda_hi);
+            self.c[l] = (c + step_c * common - pull * c).clamp(-c_max, c_max);
+            self.psi[l] = (psi - step_psi * common * s * inv_psi - pull * (psi - init.psi[l]))
+                .clamp(psi_lo, psi_hi);
         }
         // Premise parameters: through every rule that uses the set.
-        for input in 0..2 {
+        for (input, &xi) in x.iter().enumerate() {
             for j in 0..self.sets {
                 let (gc, sg) = (self.g[input][j], self.sigma[input][j]);
-                let d = x[input] - gc;
-                let mut du_dg = 0.0;
-                let mut du_dsigma = 0.0;
+                let d = xi - gc;
+                // Σ over the rules using this set of ∂u/∂α · α; then the set's own factors.
+                let mut through_rules = 0.0;
                 for other in 0..self.sets {
                     let l = if input == 0 {
                         j * self.sets + other
                     } else {
                         other * self.sets + j
                     };
-                    let du_dalpha = -(self.w[l] * self.h[l] - q_mean) / total;
-                    du_dg += du_dalpha * self.alpha[l] * d / (sg * sg);
-                    du_dsigma += du_dalpha * self.alpha[l] * d * d / (sg * sg * sg);
+                    through_rules -= (self.w[l] * self.h[l] - q_mean) * self.alpha[l];
                 }
+                let du_dg = through_rules * inv_total * d / (sg * sg);
+                let du_dsigma = du_dg * d / sg;
                 let init = &self.initial;
                 let g0 = init.g[input][j];
                 self.g[input][j] = (gc - dt * (rates.g * grad * du_dg + leak * (gc - g0)))

@@ -26,35 +26,38 @@ struct Cli {
 enum Command {
     /// Run every control law on the same road and car (in-process lockstep over real frames)
     /// and write DIR/table1.md, DIR/table1.json, DIR/robustness.md and SVG plots.
-    Compare {
-        /// paper-bumps, iso8608:A..H, sine:HZ:AMP, sweep:F0:F1:AMP, step:HEIGHT[:AT], csv:PATH.
-        #[arg(long, default_value = "paper-bumps")]
-        road: RoadSpec,
-        /// Output directory (created if missing).
-        #[arg(long, default_value = "out/compare")]
-        out: PathBuf,
-        /// Forward speed, m/s.
-        #[arg(long, default_value_t = 20.0)]
-        speed: f64,
-        /// Random-road seed.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// Run length, s (default: 24 s for paper-bumps, 60 s for iso8608, 10 s otherwise).
-        #[arg(long)]
-        duration: Option<f64>,
-        /// Skip the robustness runs.
-        #[arg(long)]
-        no_robustness: bool,
-        /// Law gains (TOML, the [laws] tables of suspd's config); default: built-in gains.
-        #[arg(long, value_name = "FILE")]
-        laws: Option<PathBuf>,
-        /// The plant's car (TOML, as `plant-emulator params` prints); default: built-in car.
-        #[arg(long, value_name = "FILE")]
-        car: Option<PathBuf>,
-        /// Only these laws (comma-separated; passive is always run as the reference).
-        #[arg(long, value_delimiter = ',')]
-        controllers: Vec<LawName>,
-    },
+    Compare(CompareArgs),
+}
+
+#[derive(clap::Args, Debug)]
+struct CompareArgs {
+    /// paper-bumps, iso8608:A..H, sine:HZ:AMP, sweep:F0:F1:AMP, step:HEIGHT[:AT], csv:PATH.
+    #[arg(long, default_value = "paper-bumps")]
+    road: RoadSpec,
+    /// Output directory (created if missing).
+    #[arg(long, default_value = "out/compare")]
+    out: PathBuf,
+    /// Forward speed, m/s.
+    #[arg(long, default_value_t = 20.0)]
+    speed: f64,
+    /// Random-road seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Run length, s (default: 24 s for paper-bumps, 60 s for iso8608, 10 s otherwise).
+    #[arg(long)]
+    duration: Option<f64>,
+    /// Skip the robustness runs.
+    #[arg(long)]
+    no_robustness: bool,
+    /// Law gains (TOML, the [laws] tables of suspd's config); default: built-in gains.
+    #[arg(long, value_name = "FILE")]
+    laws: Option<PathBuf>,
+    /// The plant's car (TOML, as `plant-emulator params` prints); default: built-in car.
+    #[arg(long, value_name = "FILE")]
+    car: Option<PathBuf>,
+    /// Only these laws (comma-separated; passive is always run as the reference).
+    #[arg(long, value_delimiter = ',')]
+    controllers: Vec<LawName>,
 }
 
 fn progress_bar(label: &str, fraction: f64) {
@@ -92,7 +95,8 @@ fn plots(dir: &Path, results: &[LawResult]) -> Result<()> {
             )
         })
         .collect();
-    let outputs: [(&str, &str, fn(&hil::lockstep::Trace) -> &[f64]); 4] = [
+    type Pick = fn(&hil::lockstep::Trace) -> &[f64];
+    let outputs: [(&str, &str, Pick); 4] = [
         ("seat", "seat displacement (m)", |t| &t.seat),
         ("heave", "body heave (m)", |t| &t.heave),
         ("pitch", "pitch angle (rad)", |t| &t.pitch),
@@ -118,22 +122,21 @@ fn plots(dir: &Path, results: &[LawResult]) -> Result<()> {
     Ok(())
 }
 
-fn compare(
-    road: RoadSpec,
-    out: &Path,
-    speed: f64,
-    seed: u64,
-    duration: Option<f64>,
-    with_robustness: bool,
-    laws: Option<&Path>,
-    car: Option<&Path>,
-    controllers: &[LawName],
-) -> Result<()> {
-    let mut bench = Bench::new(road.clone(), speed, seed, duration);
-    if let Some(path) = car {
+fn compare(args: &CompareArgs) -> Result<()> {
+    let CompareArgs {
+        road,
+        out,
+        speed,
+        seed,
+        duration,
+        ..
+    } = args;
+    let (out, speed) = (out.as_path(), *speed);
+    let mut bench = Bench::new(road.clone(), speed, *seed, *duration);
+    if let Some(path) = &args.car {
         bench.car = plant_emulator::CarParams::from_file(path)?;
     }
-    if let Some(path) = laws {
+    if let Some(path) = &args.laws {
         let text = std::fs::read_to_string(path)
             .with_context(|| format!("cannot read {}", path.display()))?;
         bench.laws = toml::from_str(&text)
@@ -145,6 +148,8 @@ fn compare(
     );
     anyhow::ensure!(bench.drive.duration > 0.0, "--duration must be above zero");
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let controllers = &args.controllers;
+    let with_robustness = !args.no_robustness;
     let mut chosen: Vec<LawName> = LawName::ALL
         .iter()
         .copied()
@@ -186,27 +191,7 @@ fn compare(
 
 fn try_main() -> Result<()> {
     match Cli::parse().command {
-        Command::Compare {
-            road,
-            out,
-            speed,
-            seed,
-            duration,
-            no_robustness,
-            laws,
-            car,
-            controllers,
-        } => compare(
-            road,
-            &out,
-            speed,
-            seed,
-            duration,
-            !no_robustness,
-            laws.as_deref(),
-            car.as_deref(),
-            &controllers,
-        ),
+        Command::Compare(args) => compare(&args),
     }
 }
 

@@ -19,7 +19,7 @@
 //!     unreachable!()
 //! };
 //! assert!((back.body_heave() - 0.0123).abs() < 1e-4);
-//! assert!(frame.set_body_heave(1.0).is_err()); // outside the +-0.41 m range
+//! assert!(frame.set_body_heave(1.0).is_err()); // outside the +-0.4 m range
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 

@@ -52,7 +52,7 @@ fn a_signal_past_the_payload_is_named() {
 #[test]
 fn a_range_the_bits_cannot_hold_is_named() {
     let e = broken(
-        "[-0.4096|0.4095] \"m\" SUSPD\n SG_ BODY_PITCH",
+        "[-0.4|0.4] \"m\" SUSPD\n SG_ BODY_PITCH",
         "[-0.5|0.5] \"m\" SUSPD\n SG_ BODY_PITCH",
     );
     assert!(

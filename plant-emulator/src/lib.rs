@@ -12,6 +12,7 @@ pub mod linear;
 pub mod metrics;
 pub mod model;
 pub mod modes;
+pub mod node;
 pub mod params;
 pub mod road;
 pub mod sim;

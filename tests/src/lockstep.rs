@@ -5,15 +5,16 @@
 use std::time::Duration;
 
 use canbus::{InProcessBus, Transport};
-use plant_emulator::actuator::ActuatorCommand;
-use plant_emulator::frames::{CommandDecoder, CommandVerdict, StateEncoder};
+use plant_emulator::frames::CommandVerdict;
 use plant_emulator::metrics::Metrics;
 use plant_emulator::model::{HEAVE, PITCH, ROLL, SEAT};
+use plant_emulator::node::PlantNode;
 use plant_emulator::road::{Drive, RoadSpec};
 use plant_emulator::sim::Simulation;
 use plant_emulator::{Car, CarParams};
-use suspd::frames::{CommandEncoder, StateAssembler, Verdict};
-use suspd::laws::{self, ControlLaw, LawConfig, LawName};
+use suspd::controller::{ControllerCore, CoreConfig};
+use suspd::frames::Verdict;
+use suspd::laws::{self, LawConfig, LawName};
 use suspd::Vehicle;
 use suspension_dbc::e2e::E2eConfig;
 
@@ -58,8 +59,8 @@ pub struct RunOutcome {
     pub metrics: Metrics,
     /// Motion over time.
     pub trace: Trace,
-    /// The law at the end of the run (for inspecting adaptation).
-    pub law: Box<dyn ControlLaw>,
+    /// The controller at the end of the run (its law, faults, state).
+    pub controller: ControllerCore,
     /// Control cycles run.
     pub cycles: u64,
 }
@@ -95,29 +96,27 @@ pub fn run(spec: &RunSpec, mut progress: impl FnMut(f64)) -> Result<RunOutcome, 
     let road = spec
         .road
         .build(spec.drive, g.cg_to_front_axle + g.cg_to_rear_axle)?;
-    let mut sim = Simulation::new(car, road);
+    let sim = Simulation::new(car, road);
     let dt = 1.0 / spec.control_rate_hz;
     let steps_per_cycle = (dt / sim.dt()).round().max(1.0) as u64;
-    let mut law = laws::build(spec.law, &spec.laws, &spec.vehicle, dt)?;
+    let mut plant = PlantNode::new(sim, steps_per_cycle, true, E2eConfig::default());
+    let law = laws::build(spec.law, &spec.laws, &spec.vehicle, dt)?;
+    let mut controller = ControllerCore::new(law, CoreConfig::default());
     let bus = InProcessBus::new();
     let (mut plant_port, mut controller_port) = (bus.port(), bus.port());
-    let mut states = StateEncoder::new();
-    let mut commands = CommandDecoder::new(E2eConfig::default());
-    let mut assembler = StateAssembler::new(E2eConfig::default());
-    let mut encoder = CommandEncoder::new();
     let cycles = (spec.drive.duration / dt).round() as u64;
     let mut trace = Trace::default();
     for cycle in 0..cycles {
-        let x = *sim.state();
-        trace.time.push(sim.time());
+        let x = *plant.sim().state();
+        trace.time.push(plant.sim().time());
         trace.seat.push(x[SEAT]);
         trace.heave.push(x[HEAVE]);
         trace.pitch.push(x[PITCH]);
         trace.roll.push(x[ROLL]);
-        for frame in states.encode(&x) {
+        for frame in plant.state_frames() {
             plant_port.send(&frame)?;
         }
-        let measurement = loop {
+        while !controller.has_fresh_set() {
             let Some(received) = controller_port.recv_timeout(WAIT)? else {
                 return Err(RunError::Lockstep {
                     cycle,
@@ -127,22 +126,20 @@ pub fn run(spec: &RunSpec, mut progress: impl FnMut(f64)) -> Result<RunOutcome, 
             let Some(frame) = received.frame() else {
                 continue;
             };
-            match assembler.accept(frame.id().raw() as u16, frame.data()) {
-                Verdict::Complete(m) => break m,
-                Verdict::Rejected(kind) => {
-                    return Err(RunError::Lockstep {
-                        cycle,
-                        what: format!("STATE frame rejected: {kind:?}"),
-                    })
-                }
-                Verdict::Accepted | Verdict::Ignored => {}
+            if let Verdict::Rejected(kind) =
+                controller.on_frame(frame.id().raw() as u16, frame.data())
+            {
+                return Err(RunError::Lockstep {
+                    cycle,
+                    what: format!("STATE frame rejected: {kind:?}"),
+                });
             }
-        };
-        let command = law.step(&measurement, dt);
-        for frame in encoder.encode(&command) {
+        }
+        let out = controller.cycle(dt);
+        for frame in out.command_frames {
             controller_port.send(&frame)?;
         }
-        let applied: ActuatorCommand = loop {
+        loop {
             let Some(received) = plant_port.recv_timeout(WAIT)? else {
                 return Err(RunError::Lockstep {
                     cycle,
@@ -152,8 +149,8 @@ pub fn run(spec: &RunSpec, mut progress: impl FnMut(f64)) -> Result<RunOutcome, 
             let Some(frame) = received.frame() else {
                 continue;
             };
-            match commands.accept(frame.id().raw() as u16, frame.data()) {
-                CommandVerdict::Command(c) => break c,
+            match plant.on_frame(frame.id().raw() as u16, frame.data()) {
+                CommandVerdict::Command(_) => break,
                 CommandVerdict::Rejected => {
                     return Err(RunError::Lockstep {
                         cycle,
@@ -162,20 +159,17 @@ pub fn run(spec: &RunSpec, mut progress: impl FnMut(f64)) -> Result<RunOutcome, 
                 }
                 CommandVerdict::Partial | CommandVerdict::Ignored => {}
             }
-        };
-        sim.command(applied);
-        for _ in 0..steps_per_cycle {
-            sim.step();
         }
+        plant.advance();
         if cycle % 500 == 0 {
             progress(cycle as f64 / cycles as f64);
         }
     }
     progress(1.0);
     Ok(RunOutcome {
-        metrics: sim.metrics(),
+        metrics: plant.metrics(),
         trace,
-        law,
+        controller,
         cycles,
     })
 }

@@ -164,7 +164,11 @@ fn ten_minutes_of_adaptation_stay_finite_and_bounded() {
     );
     let outcome = run(&bench.spec(LawName::Anfsmc), |_| {}).unwrap();
     assert_eq!(outcome.cycles, 300_000);
-    assert_eq!(outcome.law.adaptation_within_bounds(), Some(true));
+    assert_eq!(
+        outcome.controller.law().adaptation_within_bounds(),
+        Some(true)
+    );
+    assert_eq!(outcome.controller.failsafe_entries(), 0);
     assert!(outcome.metrics.heave.rms_disp.is_finite() && outcome.metrics.heave.peak_disp < 0.5);
 }
 

@@ -1,0 +1,118 @@
+//! The plant as a bus node, free of threads, clocks and sockets: it publishes its STATE
+//! frames for the current step, takes COMMAND frames through the E2E checks into the
+//! suspension devices, advances one control cycle of plant steps, and reports its status.
+//! The `plant-emulator run` runtime and the in-process lockstep loop both drive this.
+
+use canbus::{CanFrame, CanId};
+use suspension_dbc::e2e::{E2eConfig, E2eSender};
+use suspension_dbc::{ActuatorWatchdog, EmuMode, EmuRunState, EmuStatus, SensorGroup};
+
+use crate::actuator::Watchdog;
+use crate::frames::{CommandDecoder, CommandVerdict, StateEncoder};
+use crate::metrics::Metrics;
+use crate::sim::Simulation;
+
+/// What a cycle of plant steps saw.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct CycleReport {
+    /// The watchdog tripped at this simulated time, s.
+    pub watchdog_tripped_at: Option<f64>,
+}
+
+/// The plant on a bus.
+#[derive(Debug)]
+pub struct PlantNode {
+    sim: Simulation,
+    states: StateEncoder,
+    commands: CommandDecoder,
+    status_e2e: E2eSender,
+    steps_per_cycle: u64,
+    lockstep: bool,
+    commands_applied: u64,
+}
+
+impl PlantNode {
+    /// A node stepping `sim` by `steps_per_cycle` plant steps per control cycle.
+    pub fn new(sim: Simulation, steps_per_cycle: u64, lockstep: bool, e2e: E2eConfig) -> Self {
+        PlantNode {
+            sim,
+            states: StateEncoder::new(),
+            commands: CommandDecoder::new(e2e),
+            status_e2e: E2eSender::new(),
+            steps_per_cycle: steps_per_cycle.max(1),
+            lockstep,
+            commands_applied: 0,
+        }
+    }
+
+    /// The simulation.
+    pub fn sim(&self) -> &Simulation {
+        &self.sim
+    }
+
+    /// Commands applied so far.
+    pub fn commands_applied(&self) -> u64 {
+        self.commands_applied
+    }
+
+    /// COMMAND frames rejected so far.
+    pub fn commands_rejected(&self) -> u64 {
+        self.commands.rejected()
+    }
+
+    /// The STATE frames of the current step.
+    pub fn state_frames(&mut self) -> [CanFrame; 4] {
+        self.states.encode(self.sim.state())
+    }
+
+    /// A received frame: a complete valid command is applied at once.
+    pub fn on_frame(&mut self, id: u16, data: &[u8]) -> CommandVerdict {
+        let verdict = self.commands.accept(id, data);
+        if let CommandVerdict::Command(c) = verdict {
+            self.sim.command(c);
+            self.commands_applied += 1;
+        }
+        verdict
+    }
+
+    /// One control cycle of plant steps.
+    pub fn advance(&mut self) -> CycleReport {
+        let mut report = CycleReport::default();
+        for _ in 0..self.steps_per_cycle {
+            if self.sim.step().watchdog_tripped {
+                report.watchdog_tripped_at = Some(self.sim.time());
+            }
+        }
+        report
+    }
+
+    /// The emulator's status frame.
+    pub fn status_frame(&mut self, finished: bool) -> CanFrame {
+        let mut status = EmuStatus::new();
+        let _ =
+            status.set_sim_step((self.sim.steps() / self.steps_per_cycle) as f64 % 4_294_967_296.0);
+        status.set_actuator_watchdog_value(match self.sim.watchdog() {
+            Watchdog::Waiting => ActuatorWatchdog::Waiting,
+            Watchdog::Ok => ActuatorWatchdog::Ok,
+            Watchdog::Tripped => ActuatorWatchdog::Tripped,
+        });
+        status.set_emu_mode_value(if self.lockstep {
+            EmuMode::Lockstep
+        } else {
+            EmuMode::Realtime
+        });
+        status.set_sensor_group_value(SensorGroup::State);
+        status.set_emu_run_state_value(if finished {
+            EmuRunState::Finished
+        } else {
+            EmuRunState::Running
+        });
+        self.status_e2e.protect(EmuStatus::SPEC, status.bytes_mut());
+        CanFrame::from_payload(CanId::Standard(EmuStatus::ID), *status.bytes())
+    }
+
+    /// The indices so far.
+    pub fn metrics(&self) -> Metrics {
+        self.sim.metrics()
+    }
+}

@@ -10,7 +10,7 @@ use std::time::Duration;
 use socketcan::{EmbeddedFrame, Socket, SocketOptions};
 
 use crate::frame::{BusEvent, CanFault, CanFilter, CanFrame, CanId, Received};
-use crate::transport::{os_timeout, BusError, Transport, TransportStats};
+use crate::transport::{BusError, ReadMode, Transport, TransportStats};
 
 /// Writes wait at most this long for room in the transmit queue.
 const WRITE_TIMEOUT: Duration = Duration::from_millis(10);
@@ -20,7 +20,7 @@ const WRITE_TIMEOUT: Duration = Duration::from_millis(10);
 pub struct SocketCanTransport {
     socket: socketcan::CanSocket,
     iface: String,
-    read_timeout: Option<Duration>,
+    read_mode: Option<ReadMode>,
     stats: std::sync::Arc<Counters>,
 }
 
@@ -66,7 +66,7 @@ impl SocketCanTransport {
         Ok(Self {
             socket,
             iface: iface.to_string(),
-            read_timeout: None,
+            read_mode: None,
             stats: Default::default(),
         })
     }
@@ -131,12 +131,17 @@ impl Transport for SocketCanTransport {
     }
 
     fn recv_timeout(&mut self, timeout: Duration) -> Result<Option<Received>, BusError> {
-        let wanted = Some(os_timeout(timeout));
-        if self.read_timeout != wanted {
-            self.socket
-                .set_read_timeout(wanted)
-                .map_err(|e| map_io(&self.iface, "set read timeout", e))?;
-            self.read_timeout = wanted;
+        let wanted = ReadMode::for_timeout(timeout);
+        if self.read_mode != Some(wanted) {
+            let result = match wanted {
+                ReadMode::Poll => self.socket.set_nonblocking(true),
+                ReadMode::Timeout(t) => self
+                    .socket
+                    .set_nonblocking(false)
+                    .and_then(|()| self.socket.set_read_timeout(t)),
+            };
+            result.map_err(|e| map_io(&self.iface, "set read mode", e))?;
+            self.read_mode = Some(wanted);
         }
         match self.socket.read_frame_with_timestamp() {
             Ok((frame, timestamp)) => {
@@ -182,7 +187,7 @@ impl Transport for SocketCanTransport {
         Ok(Box::new(Self {
             socket: socketcan::CanSocket::from(OwnedFd::from(dup)),
             iface: self.iface.clone(),
-            read_timeout: None,
+            read_mode: None,
             stats: std::sync::Arc::clone(&self.stats),
         }))
     }

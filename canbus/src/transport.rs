@@ -104,7 +104,22 @@ pub trait Transport: Send {
     fn describe(&self) -> String;
 }
 
-/// Read timeouts of zero are not allowed by the OS calls; the smallest wait stands in.
-pub(crate) fn os_timeout(timeout: Duration) -> Duration {
-    timeout.max(Duration::from_micros(1))
+/// How a socket read should wait: a receive timeout below a millisecond is not kept by
+/// every kernel (some round it to "forever"), so short waits become non-blocking polls.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum ReadMode {
+    /// Return at once when nothing is queued.
+    Poll,
+    /// Block up to this long.
+    Timeout(Duration),
+}
+
+impl ReadMode {
+    pub(crate) fn for_timeout(timeout: Duration) -> Self {
+        if timeout < Duration::from_millis(1) {
+            ReadMode::Poll
+        } else {
+            ReadMode::Timeout(timeout)
+        }
+    }
 }

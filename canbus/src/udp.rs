@@ -14,7 +14,7 @@ use std::time::{Duration, Instant};
 
 use crate::cannelloni::{self, Header, WireFrame, HEADER_LEN, MAX_CLASSIC_FRAME, MAX_PACKET};
 use crate::frame::{accepted_by, BusEvent, CanFilter, CanFrame, Received};
-use crate::transport::{os_timeout, BusError, Transport, TransportStats};
+use crate::transport::{BusError, ReadMode, Transport, TransportStats};
 
 /// Where to listen and where to send.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -83,7 +83,7 @@ pub struct UdpTransport {
     rx_packet: Box<[u8; 65536]>,
     rx_pending: VecDeque<Received>,
     rx_last_seq: Option<u8>,
-    read_timeout: Option<Duration>,
+    read_mode: Option<ReadMode>,
     filters: Vec<CanFilter>,
 }
 
@@ -136,7 +136,7 @@ impl UdpTransport {
             rx_packet: Box::new([0; 65536]),
             rx_pending: VecDeque::with_capacity(256),
             rx_last_seq: None,
-            read_timeout: None,
+            read_mode: None,
             filters: Vec::new(),
         }
     }
@@ -208,12 +208,17 @@ impl UdpTransport {
     }
 
     fn receive_packet(&mut self, timeout: Duration) -> Result<bool, BusError> {
-        let wanted = Some(os_timeout(timeout));
-        if self.read_timeout != wanted {
-            self.socket
-                .set_read_timeout(wanted)
-                .map_err(|e| BusError::io("set UDP read timeout", e))?;
-            self.read_timeout = wanted;
+        let wanted = ReadMode::for_timeout(timeout);
+        if self.read_mode != Some(wanted) {
+            let result = match wanted {
+                ReadMode::Poll => self.socket.set_nonblocking(true),
+                ReadMode::Timeout(t) => self
+                    .socket
+                    .set_nonblocking(false)
+                    .and_then(|()| self.socket.set_read_timeout(Some(t))),
+            };
+            result.map_err(|e| BusError::io("set UDP read mode", e))?;
+            self.read_mode = Some(wanted);
         }
         let (len, from) = match self.socket.recv_from(&mut self.rx_packet[..]) {
             Ok(got) => got,
@@ -291,6 +296,9 @@ impl Transport for UdpTransport {
             let left = deadline.saturating_duration_since(Instant::now());
             let got_packet = self.receive_packet(left)?;
             if !got_packet && Instant::now() >= deadline {
+                return Ok(None);
+            }
+            if !got_packet && ReadMode::for_timeout(timeout) == ReadMode::Poll {
                 return Ok(None);
             }
         }

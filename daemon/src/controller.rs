@@ -157,6 +157,11 @@ impl ControllerCore {
         self.law.as_ref()
     }
 
+    /// Swaps in a newly configured law (SIGHUP reload).
+    pub fn replace_law(&mut self, law: Box<dyn ControlLaw>) {
+        self.law = law;
+    }
+
     /// Which law.
     pub fn law_name(&self) -> LawName {
         self.law.name()

@@ -8,11 +8,13 @@
 //! - [`vehicle`] and [`design_model`]: the controller's nominal model of the car.
 //! - [`frames`]: STATE frames in, COMMAND frames out, through the generated codec and E2E.
 
+pub mod config;
 pub mod controller;
 pub mod design_model;
 pub mod frames;
 pub mod laws;
 pub mod measurement;
+pub mod runtime;
 pub mod vehicle;
 
 pub use measurement::{Command, CornerMode, Measurement};

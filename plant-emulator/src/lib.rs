@@ -15,6 +15,7 @@ pub mod modes;
 pub mod node;
 pub mod params;
 pub mod road;
+pub mod runtime;
 pub mod sim;
 mod statics;
 pub mod wk;

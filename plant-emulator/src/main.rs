@@ -74,6 +74,35 @@ enum Command {
         #[command(flatten)]
         car: CarArgs,
     },
+    /// Play the car on a bus: STATE frames out, COMMAND frames in, in real time or lockstep.
+    Run {
+        /// Bus: vcan0, can0, or udp:LOCAL_ADDR:PORT,PEER_ADDR:PORT.
+        #[arg(long)]
+        bus: canbus::BusSpec,
+        /// Road profile.
+        #[arg(long, default_value = "paper-bumps")]
+        road: RoadSpec,
+        /// Forward speed, m/s.
+        #[arg(long, default_value_t = 20.0)]
+        speed: f64,
+        /// Length, s (default: the profile's own).
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Random-road seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// STATE sets per second.
+        #[arg(long, default_value_t = 500.0)]
+        rate: f64,
+        /// Wait for the command of each step before stepping.
+        #[arg(long)]
+        lockstep: bool,
+        /// Directory for metrics.json, emulator.json, can.log (candump -L) and states.csv.
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        #[command(flatten)]
+        car: CarArgs,
+    },
     /// Print the built-in car parameter file.
     Params,
 }
@@ -133,6 +162,58 @@ fn try_main() -> Result<()> {
                 seed,
             };
             write_road(&profile, drive, rate, &csv, &car.car()?)
+        }
+        Command::Run {
+            bus,
+            road,
+            speed,
+            duration,
+            seed,
+            rate,
+            lockstep,
+            out,
+            car,
+        } => {
+            anyhow::ensure!(
+                rate.is_finite() && rate > 0.0 && rate <= 1000.0,
+                "--rate {rate} must lie in (0, 1000] Hz"
+            );
+            let car = car.car()?;
+            let duration = duration.unwrap_or_else(|| road.default_duration());
+            let g = &car.params().geometry;
+            let built = road.build(
+                Drive {
+                    speed,
+                    duration,
+                    seed,
+                },
+                g.cg_to_front_axle + g.cg_to_rear_axle,
+            )?;
+            let sim = plant_emulator::sim::Simulation::new(car, built);
+            let steps_per_cycle = (1.0 / rate / sim.dt()).round().max(1.0) as u64;
+            let node = plant_emulator::node::PlantNode::new(
+                sim,
+                steps_per_cycle,
+                lockstep,
+                Default::default(),
+            );
+            let cycles = (duration * rate).round() as u64;
+            let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+            signal_hook::flag::register(
+                signal_hook::consts::SIGTERM,
+                std::sync::Arc::clone(&stop),
+            )?;
+            signal_hook::flag::register(signal_hook::consts::SIGINT, std::sync::Arc::clone(&stop))?;
+            let config = plant_emulator::runtime::RunConfig {
+                bus,
+                control_rate_hz: rate,
+                lockstep,
+                out,
+                command_timeout: std::time::Duration::from_millis(200),
+            };
+            let summary = plant_emulator::runtime::run(node, cycles, &config, stop)?;
+            println!("{}", serde_json::to_string(&summary)?);
+            Ok(())
         }
         Command::Params => {
             print!("{}", plant_emulator::params::DEFAULT_CAR_TOML);

@@ -75,6 +75,16 @@ impl PlantNode {
         verdict
     }
 
+    /// Plant steps per control cycle.
+    pub fn steps_per_cycle(&self) -> u64 {
+        self.steps_per_cycle
+    }
+
+    /// One plant step; the time the watchdog tripped, if it did.
+    pub fn step_once(&mut self) -> Option<f64> {
+        self.sim.step().watchdog_tripped.then(|| self.sim.time())
+    }
+
     /// One control cycle of plant steps.
     pub fn advance(&mut self) -> CycleReport {
         let mut report = CycleReport::default();

@@ -1,0 +1,254 @@
+//! suspd's configuration: one TOML file, parsed once into a validated, immutable struct.
+//! Every key is optional with a documented default; an unknown key or a bad value is an
+//! error naming it.
+
+use serde::{Deserialize, Serialize};
+
+use crate::laws::{LawConfig, LawName};
+use crate::vehicle::Vehicle;
+
+/// How the control cycle is paced.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Pacing {
+    /// Absolute deadlines at the control rate (the vehicle mode).
+    FixedRate,
+    /// A cycle when the STATE set of a step is complete (lockstep bench runs).
+    FrameTriggered,
+}
+
+/// `[daemon]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DaemonSection {
+    /// Bus: `vcan0`, `can0`, or `udp:LOCAL,PEER`.
+    pub bus: String,
+    /// Control law (`passive`, `semi-active`, `skyhook`, `pid`, `smc-sat`, `smc-tanh`, `lqr`,
+    /// `anfsmc`, `anfsmc-fixed`).
+    pub controller: String,
+    /// Control cycles per second.
+    pub control_rate_hz: f64,
+    /// `fixed-rate` or `frame-triggered`.
+    pub pacing: Pacing,
+    /// Cycles without a complete valid STATE set before failsafe.
+    pub sensor_timeout_cycles: u32,
+    /// Consecutive good cycles before leaving failsafe.
+    pub recovery_cycles: u32,
+    /// Heartbeat period, ms.
+    pub status_period_ms: f64,
+    /// Largest accepted E2E counter step.
+    pub e2e_max_delta: u8,
+    /// Consecutive frames to accept a sender again after a counter fault.
+    pub e2e_resync_frames: u8,
+}
+
+impl Default for DaemonSection {
+    fn default() -> Self {
+        DaemonSection {
+            bus: "vcan0".into(),
+            controller: "anfsmc".into(),
+            control_rate_hz: 500.0,
+            pacing: Pacing::FixedRate,
+            sensor_timeout_cycles: 3,
+            recovery_cycles: 25,
+            status_period_ms: 20.0,
+            e2e_max_delta: 2,
+            e2e_resync_frames: 3,
+        }
+    }
+}
+
+/// `[realtime]`: each option degrades with a warning when not permitted.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RealtimeSection {
+    /// SCHED_FIFO priority of the control thread, 1..=99; 0 leaves the default scheduler.
+    pub priority: u8,
+    /// mlockall(MCL_CURRENT | MCL_FUTURE).
+    pub lock_memory: bool,
+    /// CPU to pin the control thread to; none leaves it free.
+    pub cpu: Option<usize>,
+    /// Timer slack of the control thread, ns.
+    pub timer_slack_ns: u64,
+}
+
+impl Default for RealtimeSection {
+    fn default() -> Self {
+        RealtimeSection {
+            priority: 0,
+            lock_memory: false,
+            cpu: None,
+            timer_slack_ns: 1,
+        }
+    }
+}
+
+/// `[log]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LogSection {
+    /// `text` or `json`.
+    pub format: String,
+    /// Filter: a level (`info`) or `target=level` pairs, comma-separated.
+    pub filter: String,
+}
+
+impl Default for LogSection {
+    fn default() -> Self {
+        LogSection {
+            format: "text".into(),
+            filter: "info".into(),
+        }
+    }
+}
+
+/// The whole file.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Config {
+    /// Bus, law, timing, fault handling.
+    pub daemon: DaemonSection,
+    /// Real-time options.
+    pub realtime: RealtimeSection,
+    /// Logging.
+    pub log: LogSection,
+    /// The controller's nominal vehicle.
+    pub vehicle: Vehicle,
+    /// Law gains.
+    pub laws: LawConfig,
+}
+
+/// A configuration that cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("cannot read config {path}")]
+    Read {
+        /// Path.
+        path: String,
+        /// OS error.
+        source: std::io::Error,
+    },
+    /// Bad TOML, an unknown key or a wrong type.
+    #[error("config {origin}: {message}")]
+    Parse {
+        /// Path.
+        origin: String,
+        /// Which key, which line.
+        message: String,
+    },
+    /// A value the daemon cannot run with.
+    #[error("config: {key} = {value}: {rule}")]
+    Invalid {
+        /// Dotted key.
+        key: String,
+        /// Value.
+        value: String,
+        /// What it must be.
+        rule: String,
+    },
+}
+
+fn invalid(key: &str, value: impl std::fmt::Display, rule: &str) -> ConfigError {
+    ConfigError::Invalid {
+        key: key.into(),
+        value: value.to_string(),
+        rule: rule.into(),
+    }
+}
+
+impl Config {
+    /// Parses TOML text.
+    pub fn from_toml(text: &str, origin: &str) -> Result<Self, ConfigError> {
+        let config: Config = toml::from_str(text).map_err(|e| {
+            let line = e
+                .span()
+                .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1);
+            ConfigError::Parse {
+                origin: origin.into(),
+                message: match line {
+                    Some(l) => format!("line {l}: {}", e.message()),
+                    None => e.message().to_string(),
+                },
+            }
+        })?;
+        Ok(config)
+    }
+
+    /// Reads a file.
+    pub fn from_file(path: &std::path::Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+            path: path.display().to_string(),
+            source,
+        })?;
+        Self::from_toml(&text, &path.display().to_string())
+    }
+
+    /// The control law named by `daemon.controller`.
+    pub fn law(&self) -> Result<LawName, ConfigError> {
+        self.daemon
+            .controller
+            .parse()
+            .map_err(|e: crate::laws::UnknownLaw| {
+                invalid("daemon.controller", &self.daemon.controller, &e.to_string())
+            })
+    }
+
+    /// Checks every value.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let d = &self.daemon;
+        self.law()?;
+        d.bus
+            .parse::<canbus::BusSpec>()
+            .map_err(|e| invalid("daemon.bus", &d.bus, &e.to_string()))?;
+        if !(d.control_rate_hz.is_finite()
+            && d.control_rate_hz > 0.0
+            && d.control_rate_hz <= 10_000.0)
+        {
+            return Err(invalid(
+                "daemon.control_rate_hz",
+                d.control_rate_hz,
+                "must lie in (0, 10000] Hz",
+            ));
+        }
+        if d.sensor_timeout_cycles == 0 {
+            return Err(invalid(
+                "daemon.sensor_timeout_cycles",
+                0,
+                "must be at least 1",
+            ));
+        }
+        if !(d.status_period_ms.is_finite() && d.status_period_ms > 0.0) {
+            return Err(invalid(
+                "daemon.status_period_ms",
+                d.status_period_ms,
+                "must be above zero",
+            ));
+        }
+        if d.e2e_max_delta == 0 || d.e2e_max_delta > 14 {
+            return Err(invalid(
+                "daemon.e2e_max_delta",
+                d.e2e_max_delta,
+                "must lie in 1..=14",
+            ));
+        }
+        if self.realtime.priority > 99 {
+            return Err(invalid(
+                "realtime.priority",
+                self.realtime.priority,
+                "must lie in 0..=99",
+            ));
+        }
+        if !["text", "json"].contains(&self.log.format.as_str()) {
+            return Err(invalid(
+                "log.format",
+                &self.log.format,
+                "must be text or json",
+            ));
+        }
+        self.vehicle
+            .validate()
+            .map_err(|(key, v)| invalid(&format!("vehicle.{key}"), v, "out of range"))?;
+        Ok(())
+    }
+}

@@ -1,0 +1,116 @@
+//! suspd: the active suspension controller daemon.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{Context, Result};
+use clap::Parser;
+use suspd::config::{Config, Pacing};
+use suspd::runtime::{run, Signals};
+
+/// Active suspension controller: reads STATE frames from a CAN bus, runs a control law at a
+/// fixed rate and writes actuator COMMAND frames.
+#[derive(Parser, Debug)]
+#[command(version, about)]
+struct Cli {
+    /// Configuration file (TOML; every key optional, see the README's config reference).
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// Bus: vcan0, can0, or udp:LOCAL_ADDR:PORT,PEER_ADDR:PORT (overrides daemon.bus).
+    #[arg(long)]
+    bus: Option<String>,
+    /// Control law (overrides daemon.controller): passive, semi-active, skyhook, pid,
+    /// smc-sat, smc-tanh, lqr, anfsmc, anfsmc-fixed.
+    #[arg(long)]
+    controller: Option<String>,
+    /// Control rate, Hz (overrides daemon.control_rate_hz).
+    #[arg(long)]
+    rate: Option<f64>,
+    /// Run a cycle when each STATE set is complete instead of on a fixed rate (lockstep).
+    #[arg(long)]
+    frame_triggered: bool,
+    /// Log as JSON lines.
+    #[arg(long)]
+    log_json: bool,
+    /// Write the run's statistics (latency, faults) as JSON here on exit.
+    #[arg(long, value_name = "FILE")]
+    stats: Option<PathBuf>,
+    /// Check the configuration and exit.
+    #[arg(long)]
+    check: bool,
+}
+
+fn init_logging(config: &Config) -> Result<()> {
+    use tracing_subscriber::filter::Targets;
+    use tracing_subscriber::prelude::*;
+    let spec = std::env::var("SUSPD_LOG").unwrap_or_else(|_| config.log.filter.clone());
+    let filter: Targets = spec
+        .parse()
+        .with_context(|| format!("log filter {spec:?}"))?;
+    let registry = tracing_subscriber::registry().with(filter);
+    if config.log.format == "json" {
+        registry
+            .with(
+                tracing_subscriber::fmt::layer()
+                    .json()
+                    .with_writer(std::io::stderr),
+            )
+            .init();
+    } else {
+        registry
+            .with(
+                tracing_subscriber::fmt::layer()
+                    .with_ansi(false)
+                    .with_writer(std::io::stderr),
+            )
+            .init();
+    }
+    Ok(())
+}
+
+fn try_main() -> Result<()> {
+    let cli = Cli::parse();
+    let mut config = match &cli.config {
+        Some(path) => Config::from_file(path)?,
+        None => Config::default(),
+    };
+    if let Some(bus) = &cli.bus {
+        config.daemon.bus = bus.clone();
+    }
+    if let Some(law) = &cli.controller {
+        config.daemon.controller = law.clone();
+    }
+    if let Some(rate) = cli.rate {
+        config.daemon.control_rate_hz = rate;
+    }
+    if cli.frame_triggered {
+        config.daemon.pacing = Pacing::FrameTriggered;
+    }
+    if cli.log_json {
+        config.log.format = "json".into();
+    }
+    config.validate()?;
+    if cli.check {
+        println!("config ok");
+        return Ok(());
+    }
+    init_logging(&config)?;
+    let signals = Signals::register().context("cannot register signal handlers")?;
+    let summary = run(config, cli.config.clone(), signals)?;
+    if let Some(path) = &cli.stats {
+        let json = serde_json::to_string_pretty(&summary)?;
+        std::fs::write(path, json + "\n")
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    match try_main() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("suspd: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,274 @@
+//! `plant-emulator run`: the car on a bus, paced by the wall clock (real time) or by the
+//! controller's commands (lockstep), logging every frame in candump `-L` format and the
+//! states and commands as CSV.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use canbus::{BusSpec, CanFrame};
+use serde::Serialize;
+
+use crate::frames::CommandVerdict;
+use crate::metrics::Metrics;
+use crate::node::PlantNode;
+
+/// How a run is set up.
+#[derive(Debug, Clone)]
+pub struct RunConfig {
+    /// The bus.
+    pub bus: BusSpec,
+    /// Control cycles per second (STATE sets published per second).
+    pub control_rate_hz: f64,
+    /// Wait for each command before stepping.
+    pub lockstep: bool,
+    /// Where metrics.json, can.log and states.csv go.
+    pub out: Option<PathBuf>,
+    /// Give up waiting for a command in lockstep after this long.
+    pub command_timeout: Duration,
+}
+
+/// What the run measured.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunSummary {
+    /// Bus used.
+    pub bus: String,
+    /// Lockstep or real time.
+    pub lockstep: bool,
+    /// Control cycles.
+    pub cycles: u64,
+    /// Commands applied.
+    pub commands: u64,
+    /// COMMAND frames rejected.
+    pub commands_rejected: u64,
+    /// Times the actuator watchdog tripped (simulated time, s).
+    pub watchdog_trips: Vec<f64>,
+    /// STATE set written to command received, µs (p50, p99, max), on the emulator's
+    /// monotonic clock.
+    pub round_trip_us: [f64; 3],
+    /// Performance indices.
+    pub metrics: Metrics,
+}
+
+/// The frame log, candump `-L` lines.
+struct CanLog {
+    out: Option<std::io::BufWriter<std::fs::File>>,
+    iface: String,
+}
+
+impl CanLog {
+    fn line(&mut self, frame: &CanFrame) {
+        let Some(out) = self.out.as_mut() else { return };
+        let now = SystemTime::now()
+            .duration_since(UNIX_EPOCH)
+            .unwrap_or_default();
+        let data: String = frame.data().iter().map(|b| format!("{b:02X}")).collect();
+        let _ = writeln!(
+            out,
+            "({}.{:06}) {} {:03X}#{}",
+            now.as_secs(),
+            now.subsec_micros(),
+            self.iface,
+            frame.id().raw(),
+            data
+        );
+    }
+}
+
+fn create(dir: &Path, name: &str) -> anyhow::Result<std::io::BufWriter<std::fs::File>> {
+    let path = dir.join(name);
+    let file = std::fs::File::create(&path)
+        .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", path.display()))?;
+    Ok(std::io::BufWriter::new(file))
+}
+
+fn percentile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return 0.0;
+    }
+    sorted[((sorted.len() - 1) as f64 * q).round() as usize]
+}
+
+/// Runs the node until its road ends, or until `stop` is raised.
+pub fn run(
+    mut node: PlantNode,
+    cycles: u64,
+    config: &RunConfig,
+    stop: Arc<AtomicBool>,
+) -> anyhow::Result<RunSummary> {
+    let mut bus = canbus::open(&config.bus)?;
+    let iface = match &config.bus {
+        BusSpec::SocketCan(name) => name.clone(),
+        BusSpec::Udp(_) => "udp0".to_string(),
+    };
+    let (mut log, mut csv) = match &config.out {
+        Some(dir) => {
+            std::fs::create_dir_all(dir)
+                .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", dir.display()))?;
+            let mut csv = create(dir, "states.csv")?;
+            writeln!(csv, "t,wheel_fl,wheel_fr,wheel_rl,wheel_rr,seat,heave,pitch,roll,force_fl,force_fr,force_rl,force_rr,force_seat")?;
+            (
+                CanLog {
+                    out: Some(create(dir, "can.log")?),
+                    iface,
+                },
+                Some(csv),
+            )
+        }
+        None => (CanLog { out: None, iface }, None),
+    };
+    let period = Duration::from_secs_f64(1.0 / config.control_rate_hz);
+    let start = Instant::now();
+    let mut round_trips = Vec::with_capacity(cycles as usize);
+    let mut trips = Vec::new();
+    let mut sent_at;
+    let mut awaiting;
+    for cycle in 0..cycles {
+        if stop.load(Ordering::Relaxed) {
+            break;
+        }
+        let mut frames: Vec<CanFrame> = node.state_frames().to_vec();
+        if cycle % 10 == 0 {
+            frames.push(node.status_frame(false));
+        }
+        sent_at = Instant::now();
+        awaiting = true;
+        for f in &frames {
+            bus.send(f)?;
+            log.line(f);
+        }
+        bus.flush()?;
+        if config.lockstep {
+            let mut waited = Instant::now();
+            let mut resends = 0;
+            loop {
+                if stop.load(Ordering::Relaxed) {
+                    break;
+                }
+                let Some(r) = bus.recv_timeout(Duration::from_millis(20))? else {
+                    if waited.elapsed() > config.command_timeout {
+                        if cycle == 0 && resends < 50 {
+                            // The controller may not have been listening yet: offer the set again.
+                            for f in node.state_frames() {
+                                bus.send(&f)?;
+                                log.line(&f);
+                            }
+                            bus.flush()?;
+                            resends += 1;
+                            waited = Instant::now();
+                            continue;
+                        }
+                        anyhow::bail!(
+                            "lockstep: no command for cycle {cycle} within {:?}",
+                            config.command_timeout
+                        );
+                    }
+                    continue;
+                };
+                let Some(f) = r.frame() else { continue };
+                log.line(f);
+                if let CommandVerdict::Command(_) = node.on_frame(f.id().raw() as u16, f.data()) {
+                    round_trips.push(sent_at.elapsed().as_secs_f64() * 1e6);
+                    awaiting = false;
+                    break;
+                }
+            }
+        }
+        // Real time: each plant step on its wall-clock deadline, commands applied the step
+        // after they arrive. Lockstep: the cycle's steps at once, the command already in.
+        let steps = node.steps_per_cycle();
+        for step in 0..steps {
+            if !config.lockstep {
+                // Inputs are read half a plant step into each step, as an I/O phase.
+                let deadline =
+                    start + period.mul_f64(cycle as f64 + (step as f64 + 0.5) / steps as f64);
+                if let Some(wait) = deadline.checked_duration_since(Instant::now()) {
+                    std::thread::sleep(wait);
+                }
+                while let Some(r) = bus.recv_timeout(Duration::ZERO)? {
+                    if let Some(f) = r.frame() {
+                        log.line(f);
+                        if let CommandVerdict::Command(_) =
+                            node.on_frame(f.id().raw() as u16, f.data())
+                        {
+                            if awaiting {
+                                round_trips.push(sent_at.elapsed().as_secs_f64() * 1e6);
+                                awaiting = false;
+                            }
+                        }
+                    }
+                }
+            }
+            if let Some(t) = node.step_once() {
+                eprintln!(
+                    "plant-emulator: actuator watchdog tripped at t = {t:.3} s (no valid command for {} ms)",
+                    (node.sim().car().params().actuator.watchdog_timeout * 1e3).round()
+                );
+                trips.push(t);
+            }
+        }
+        if let Some(csv) = csv.as_mut() {
+            let x = node.sim().state();
+            let f = node.sim().actuators().forces();
+            let _ = writeln!(
+                csv,
+                "{:.4},{},{},{},{},{},{},{},{},{:.1},{:.1},{:.1},{:.1},{:.1}",
+                node.sim().time(),
+                x[0],
+                x[1],
+                x[2],
+                x[3],
+                x[4],
+                x[5],
+                x[6],
+                x[7],
+                f[0],
+                f[1],
+                f[2],
+                f[3],
+                f[4]
+            );
+        }
+    }
+    let status = node.status_frame(true);
+    bus.send(&status)?;
+    bus.flush()?;
+    log.line(&status);
+    if let Some(out) = log.out.as_mut() {
+        out.flush()?;
+    }
+    if let Some(csv) = csv.as_mut() {
+        csv.flush()?;
+    }
+    round_trips.sort_by(f64::total_cmp);
+    let summary = RunSummary {
+        bus: config.bus.to_string(),
+        lockstep: config.lockstep,
+        cycles: node.sim().steps()
+            / ((1.0 / config.control_rate_hz / node.sim().dt())
+                .round()
+                .max(1.0) as u64),
+        commands: node.commands_applied(),
+        commands_rejected: node.commands_rejected(),
+        watchdog_trips: trips,
+        round_trip_us: [
+            percentile(&round_trips, 0.5),
+            percentile(&round_trips, 0.99),
+            round_trips.last().copied().unwrap_or(0.0),
+        ],
+        metrics: node.metrics(),
+    };
+    if let Some(dir) = &config.out {
+        std::fs::write(
+            dir.join("metrics.json"),
+            serde_json::to_string_pretty(&summary.metrics)? + "\n",
+        )?;
+        std::fs::write(
+            dir.join("emulator.json"),
+            serde_json::to_string_pretty(&summary)? + "\n",
+        )?;
+    }
+    Ok(summary)
+}

@@ -10,7 +10,10 @@
 
 use canbus::{CanFrame, CanId};
 use suspension_dbc::e2e::{E2eConfig, E2eSender};
-use suspension_dbc::{FaultKind as WireFaultKind, SuspdFaultCounts, SuspdHeartbeat, SuspdState};
+use suspension_dbc::{
+    EmuRunState, EmuStatus, FaultKind as WireFaultKind, SuspdFaultCounts, SuspdHeartbeat,
+    SuspdState,
+};
 
 use crate::frames::{CommandEncoder, FaultKind, StateAssembler, Verdict};
 use crate::laws::{ControlLaw, LawName};
@@ -187,8 +190,18 @@ impl ControllerCore {
         self.faults_since_heartbeat |= 1 << kind.index();
     }
 
-    /// A received frame; returns what it did. Rejections are counted.
+    /// A received frame; returns what it did. Rejections are counted. An emulator reporting
+    /// its road finished parks the core (waiting for sensors, not a fault).
     pub fn on_frame(&mut self, id: u16, data: &[u8]) -> Verdict {
+        if id == EmuStatus::ID {
+            if let Ok(status) = EmuStatus::decode(data) {
+                if status.emu_run_state_value() == Some(EmuRunState::Finished) {
+                    self.state = DaemonState::WaitingForSensors;
+                    self.stale_cycles = 0;
+                    self.latest = None;
+                }
+            }
+        }
         let verdict = self.assembler.accept(id, data);
         match verdict {
             Verdict::Complete(m) => {

@@ -6,6 +6,7 @@
 //!   summary; the cross-process transport tests and the frame-latency anchor use it.
 
 pub mod compare;
+pub mod hil_run;
 pub mod lockstep;
 pub mod numbered;
 pub mod paper;

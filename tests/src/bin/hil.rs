@@ -27,6 +27,38 @@ enum Command {
     /// Run every control law on the same road and car (in-process lockstep over real frames)
     /// and write DIR/table1.md, DIR/table1.json, DIR/robustness.md and SVG plots.
     Compare(CompareArgs),
+    /// The HIL demo: start the real suspd and plant-emulator binaries as two processes on one
+    /// bus (vcan0 when it is up, else CAN over UDP on loopback), drive the road, stop both,
+    /// print metrics and latency, write DIR/report.json, the CAN log, the CSV and plots.
+    Run(RunArgs),
+}
+
+#[derive(clap::Args, Debug)]
+struct RunArgs {
+    /// Control law.
+    #[arg(long, default_value = "anfsmc")]
+    controller: LawName,
+    /// Road profile.
+    #[arg(long, default_value = "paper-bumps")]
+    road: RoadSpec,
+    /// Wait for each command before stepping (as fast as the two processes go).
+    #[arg(long)]
+    lockstep: bool,
+    /// vcan0, can0, udp (loopback) or udp:LOCAL,PEER for suspd's side; default: vcan0 if up, else udp.
+    #[arg(long)]
+    bus: Option<String>,
+    /// Output directory.
+    #[arg(long, default_value = "out/run")]
+    out: PathBuf,
+    /// Forward speed, m/s.
+    #[arg(long, default_value_t = 20.0)]
+    speed: f64,
+    /// Random-road seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Run length, s (default: the road's own).
+    #[arg(long)]
+    duration: Option<f64>,
 }
 
 #[derive(clap::Args, Debug)]
@@ -189,9 +221,131 @@ fn compare(args: &CompareArgs) -> Result<()> {
     Ok(())
 }
 
+fn hil_run(args: &RunArgs) -> Result<()> {
+    let spec = hil::hil_run::HilRun {
+        controller: args.controller.as_str().to_string(),
+        road: args.road.to_string(),
+        speed: args.speed,
+        seed: args.seed,
+        duration: args.duration,
+        lockstep: args.lockstep,
+        bus: args.bus.clone(),
+        out: args.out.clone(),
+        bin_dir: hil::hil_run::sibling_binaries()?,
+    };
+    let bus = hil::hil_run::choose_bus(args.bus.as_deref())?;
+    let described = bus.2.clone();
+    let duration = args
+        .duration
+        .unwrap_or_else(|| args.road.default_duration());
+    eprintln!(
+        "hil: {} on {} over `{}`, {} ({described})",
+        args.controller,
+        args.road,
+        args.out.display(),
+        if args.lockstep {
+            "lockstep"
+        } else {
+            "real time"
+        }
+    );
+    let report = hil::hil_run::run(&spec, bus, |elapsed| {
+        if !args.lockstep && duration > 0.0 {
+            progress_bar(
+                &format!("{elapsed:.0} s of {duration:.0} s"),
+                elapsed / duration,
+            );
+        }
+    })?;
+    eprintln!();
+    plots_from_csv(&args.out)?;
+    let m = &report["metrics"];
+    println!(
+        "{} on {} ({}), {} in {:.1} s",
+        args.controller,
+        args.road,
+        report["bus"].as_str().unwrap_or_default(),
+        report["mode"].as_str().unwrap_or_default(),
+        report["wall_seconds"].as_f64().unwrap_or_default()
+    );
+    println!(
+        "{:<6} {:>10} {:>10} {:>10}",
+        "", "peak", "RMS disp", "RMS acc"
+    );
+    for o in ["seat", "heave", "pitch", "roll"] {
+        let v = &m[o];
+        println!(
+            "{o:<6} {:>10.4} {:>10.4} {:>10.4}",
+            v["peak_disp"].as_f64().unwrap_or_default(),
+            v["rms_disp"].as_f64().unwrap_or_default(),
+            v["rms_acc"].as_f64().unwrap_or_default()
+        );
+    }
+    println!(
+        "travel peak {:.4} m, peak force {:.0} N, seat Wk RMS {:.4} m/s²",
+        m["travel_peak"].as_f64().unwrap_or_default(),
+        m["force_peak"].as_f64().unwrap_or_default(),
+        m["seat_wk_rms"].as_f64().unwrap_or_default()
+    );
+    let l = &report["latency"];
+    let show = |name: &str, v: &serde_json::Value| {
+        println!(
+            "{name:<22} p50 {:>8.1} µs  p99 {:>8.1} µs  max {:>8.1} µs",
+            v["p50_us"].as_f64().unwrap_or_default(),
+            v["p99_us"].as_f64().unwrap_or_default(),
+            v["max_us"].as_f64().unwrap_or_default()
+        );
+    };
+    if !args.lockstep {
+        show("loop wake-up", &l["wake_up"]);
+    }
+    show("sensor-to-actuator", &l["sensor_to_actuator"]);
+    let f = &report["faults"];
+    println!(
+        "overruns {}, failsafe entries {}, watchdog trips {}",
+        f["overruns"],
+        f["failsafe_entries"],
+        f["watchdog_trips_s"].as_array().map_or(0, Vec::len)
+    );
+    println!(
+        "wrote {}/report.json, can.log, states.csv, seat/heave/pitch/roll.svg",
+        args.out.display()
+    );
+    Ok(())
+}
+
+/// Plots of this run's motion from its states.csv.
+fn plots_from_csv(dir: &Path) -> Result<()> {
+    let text = std::fs::read_to_string(dir.join("states.csv")).context("states.csv")?;
+    let mut columns: Vec<Vec<f64>> = vec![Vec::new(); 9];
+    for line in text.lines().skip(1) {
+        for (c, field) in columns.iter_mut().zip(line.split(',')) {
+            c.push(field.parse().unwrap_or(0.0));
+        }
+    }
+    for (name, axis, col) in [
+        ("seat", "seat displacement (m)", 5),
+        ("heave", "body heave (m)", 6),
+        ("pitch", "pitch angle (rad)", 7),
+        ("roll", "roll angle (rad)", 8),
+    ] {
+        let series = [Series {
+            label: "this run",
+            x: &columns[0],
+            y: &columns[col],
+        }];
+        write(
+            &dir.join(format!("{name}.svg")),
+            &line_plot(&format!("{name} over time"), "time (s)", axis, &series),
+        )?;
+    }
+    Ok(())
+}
+
 fn try_main() -> Result<()> {
     match Cli::parse().command {
         Command::Compare(args) => compare(&args),
+        Command::Run(args) => hil_run(&args),
     }
 }
 

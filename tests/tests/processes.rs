@@ -1,0 +1,234 @@
+//! suspd and plant-emulator as OS processes over CAN-over-UDP on loopback: lockstep equals
+//! the in-process loop byte for byte, real time stays within 5 %, SIGTERM ends with a
+//! zero-force command, bad configurations are one clear line.
+
+#![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use canbus::{Transport, UdpConfig, UdpTransport};
+use hil::compare::Bench;
+use hil::hil_run::{choose_bus, run, sibling_binaries, HilRun};
+use plant_emulator::road::RoadSpec;
+use suspd::laws::LawName;
+use suspension_dbc::{CmdMode, Message};
+
+fn out_dir(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+fn spec(name: &str, lockstep: bool, duration: Option<f64>) -> HilRun {
+    HilRun {
+        controller: "anfsmc".into(),
+        road: "paper-bumps".into(),
+        speed: 20.0,
+        seed: 1,
+        duration,
+        lockstep,
+        bus: Some("udp".into()),
+        out: out_dir(name),
+        bin_dir: sibling_binaries().unwrap(),
+    }
+}
+
+fn in_process(duration: Option<f64>) -> serde_json::Value {
+    let bench = Bench::new(RoadSpec::PaperBumps, 20.0, 1, duration);
+    serde_json::to_value(
+        hil::lockstep::run(&bench.spec(LawName::Anfsmc), |_| {})
+            .unwrap()
+            .metrics,
+    )
+    .unwrap()
+}
+
+#[test]
+fn lockstep_between_processes_matches_the_in_process_loop_byte_for_byte() {
+    let spec = spec("run-lockstep", true, None);
+    let report = run(&spec, choose_bus(Some("udp")).unwrap(), |_| {}).unwrap();
+    assert_eq!(report["mode"], "lockstep");
+    assert!(report["bus"].as_str().unwrap().contains("UDP"));
+    let ours = serde_json::to_string(&report["metrics"]).unwrap();
+    let reference = serde_json::to_string(&in_process(None)).unwrap();
+    assert_eq!(ours, reference);
+    assert_eq!(report["faults"]["failsafe_entries"], 0);
+    for file in ["report.json", "can.log", "states.csv", "metrics.json"] {
+        assert!(spec.out.join(file).exists(), "{file}");
+    }
+    // The CAN log is candump -L: "(seconds.micros) iface ID#DATA".
+    let log = std::fs::read_to_string(spec.out.join("can.log")).unwrap();
+    let first = log.lines().next().unwrap();
+    assert!(
+        first.starts_with('(') && first.contains(") udp0 200#"),
+        "{first}"
+    );
+}
+
+#[test]
+fn real_time_between_processes_stays_within_5_percent_of_lockstep() {
+    let spec = spec("run-realtime", false, Some(6.0));
+    let started = Instant::now();
+    let report = run(&spec, choose_bus(Some("udp")).unwrap(), |_| {}).unwrap();
+    let wall = started.elapsed().as_secs_f64();
+    assert!(
+        (6.0..8.0).contains(&wall),
+        "a 6 s road takes 6 s of wall time, took {wall:.2} s"
+    );
+    let reference = in_process(Some(6.0));
+    let m = &report["metrics"];
+    for o in ["seat", "heave", "pitch", "roll"] {
+        for k in ["rms_disp", "rms_acc"] {
+            let (a, b) = (m[o][k].as_f64().unwrap(), reference[o][k].as_f64().unwrap());
+            eprintln!(
+                "{o}.{k}: {a:.6} vs {b:.6} ({:+.2} %)",
+                100.0 * (a / b - 1.0)
+            );
+            assert!((a / b - 1.0).abs() < 0.05, "{o}.{k}: {a} vs in-process {b}");
+        }
+    }
+    eprintln!("latency: {}", report["latency"]);
+    eprintln!("faults: {}", report["faults"]);
+}
+
+#[test]
+fn sigterm_sends_a_zero_force_command_and_exits_within_100_ms() {
+    let (daemon_bus, peer_bus, _) = choose_bus(Some("udp")).unwrap();
+    let canbus::BusSpec::Udp(peer) = peer_bus.parse().unwrap() else {
+        panic!()
+    };
+    let mut chassis = UdpTransport::open(UdpConfig::new(peer.local, peer.peer)).unwrap();
+    let mut daemon = Command::new(sibling_binaries().unwrap().join("suspd"))
+        .args(["--bus", &daemon_bus, "--controller", "lqr"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut ready = String::new();
+    std::io::BufRead::read_line(
+        &mut std::io::BufReader::new(daemon.stdout.take().unwrap()),
+        &mut ready,
+    )
+    .unwrap();
+    assert_eq!(ready.trim(), "ready");
+    // Drive it active with a heaved body for 200 ms.
+    let mut states = plant_emulator::frames::StateEncoder::new();
+    let mut x = [0.0; 16];
+    x[plant_emulator::model::HEAVE] = 0.05;
+    for _ in 0..100 {
+        for f in states.encode(&x) {
+            chassis.send(&f).unwrap();
+        }
+        std::thread::sleep(Duration::from_millis(2));
+        while chassis.recv_timeout(Duration::ZERO).unwrap().is_some() {}
+    }
+    let signalled = Instant::now();
+    unsafe { libc::kill(daemon.id() as libc::pid_t, libc::SIGTERM) };
+    let mut last_corner_forces = None;
+    let status = loop {
+        while let Some(r) = chassis.recv_timeout(Duration::from_millis(1)).unwrap() {
+            let f = r.frame().unwrap();
+            if let Ok(Message::SuspCmdCorners(c)) = Message::decode(f.id().raw() as u16, f.data()) {
+                assert_eq!(c.cmd_mode_value(), Some(CmdMode::Force));
+                last_corner_forces = Some([
+                    c.cmd_force_fl(),
+                    c.cmd_force_fr(),
+                    c.cmd_force_rl(),
+                    c.cmd_force_rr(),
+                ]);
+            }
+        }
+        if let Some(status) = daemon.try_wait().unwrap() {
+            break status;
+        }
+        assert!(
+            signalled.elapsed() < Duration::from_secs(2),
+            "suspd did not exit"
+        );
+    };
+    let took = signalled.elapsed();
+    while let Some(r) = chassis.recv_timeout(Duration::from_millis(20)).unwrap() {
+        let f = r.frame().unwrap();
+        if let Ok(Message::SuspCmdCorners(c)) = Message::decode(f.id().raw() as u16, f.data()) {
+            last_corner_forces = Some([
+                c.cmd_force_fl(),
+                c.cmd_force_fr(),
+                c.cmd_force_rl(),
+                c.cmd_force_rr(),
+            ]);
+        }
+    }
+    eprintln!("exit {status} {took:?} after SIGTERM");
+    assert!(status.success());
+    assert!(
+        took < Duration::from_millis(100),
+        "exited {took:?} after SIGTERM"
+    );
+    assert_eq!(
+        last_corner_forces,
+        Some([Some(0.0); 4]),
+        "the last command is zero force"
+    );
+}
+
+#[test]
+fn bad_configurations_are_one_clear_line_and_a_failure() {
+    let dir = out_dir("bad-configs");
+    std::fs::create_dir_all(&dir).unwrap();
+    let suspd = sibling_binaries().unwrap().join("suspd");
+    let file = |name: &str, text: &str| {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p.to_str().unwrap().to_string()
+    };
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (
+            vec![
+                "--config".into(),
+                file("unknown.toml", "[daemon]\nbuss = \"vcan0\"\n"),
+            ],
+            "unknown field `buss`",
+        ),
+        (
+            vec![
+                "--config".into(),
+                file("rate.toml", "[daemon]\ncontrol_rate_hz = -500.0\n"),
+            ],
+            "daemon.control_rate_hz = -500",
+        ),
+        (
+            vec!["--config".into(), "/nonexistent/suspd.toml".into()],
+            "cannot read config /nonexistent/suspd.toml",
+        ),
+        (
+            vec!["--controller".into(), "fuzzy".into(), "--check".into()],
+            "unknown controller \"fuzzy\"",
+        ),
+        (vec!["--bus".into(), "vcan9".into()], "vcan9"),
+        (
+            vec!["--bus".into(), "udp:nowhere".into(), "--check".into()],
+            "daemon.bus",
+        ),
+        (
+            vec![
+                "--config".into(),
+                file("vehicle.toml", "[vehicle]\nbody_mass = 0.0\n"),
+            ],
+            "vehicle.body_mass",
+        ),
+    ];
+    for (args, needle) in cases {
+        let out = Command::new(&suspd).args(&args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert_eq!(
+            err.trim().lines().count(),
+            1,
+            "{args:?}: one line, got {err}"
+        );
+        assert!(!err.contains("panicked"));
+    }
+}

@@ -82,15 +82,16 @@ impl PlantNode {
 
     /// One plant step; the time the watchdog tripped, if it did.
     pub fn step_once(&mut self) -> Option<f64> {
-        self.sim.step().watchdog_tripped.then(|| self.sim.time())
+        let start = self.sim.time();
+        self.sim.step().watchdog_tripped.then_some(start)
     }
 
     /// One control cycle of plant steps.
     pub fn advance(&mut self) -> CycleReport {
         let mut report = CycleReport::default();
         for _ in 0..self.steps_per_cycle {
-            if self.sim.step().watchdog_tripped {
-                report.watchdog_tripped_at = Some(self.sim.time());
+            if let Some(t) = self.step_once() {
+                report.watchdog_tripped_at = Some(t);
             }
         }
         report

@@ -45,11 +45,27 @@ pub struct RunSummary {
     pub commands_rejected: u64,
     /// Times the actuator watchdog tripped (simulated time, s).
     pub watchdog_trips: Vec<f64>,
+    /// For each trip: the last valid command before it, and when every actuator force had
+    /// fallen below 1 % of its value at the trip (simulated time, s).
+    pub watchdog_events: Vec<WatchdogEvent>,
+    /// Times commands resumed after a trip (simulated time, s).
+    pub commands_resumed: Vec<f64>,
     /// STATE set written to command received, µs (p50, p99, max), on the emulator's
     /// monotonic clock.
     pub round_trip_us: [f64; 3],
     /// Performance indices.
     pub metrics: Metrics,
+}
+
+/// One actuator watchdog trip.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct WatchdogEvent {
+    /// Last valid command, s.
+    pub last_command: f64,
+    /// Trip, s.
+    pub tripped: f64,
+    /// Every force below 1 % of its value at the trip, s.
+    pub below_one_percent: Option<f64>,
 }
 
 /// The frame log, candump `-L` lines.
@@ -123,6 +139,9 @@ pub fn run(
     let start = Instant::now();
     let mut round_trips = Vec::with_capacity(cycles as usize);
     let mut trips = Vec::new();
+    let mut events: Vec<WatchdogEvent> = Vec::new();
+    let mut resumed = Vec::new();
+    let mut decaying: Option<(usize, f64)> = None;
     let mut sent_at;
     let mut awaiting;
     for cycle in 0..cycles {
@@ -190,9 +209,16 @@ pub fn run(
                 while let Some(r) = bus.recv_timeout(Duration::ZERO)? {
                     if let Some(f) = r.frame() {
                         log.line(f);
+                        let was_tripped =
+                            node.sim().watchdog() == crate::actuator::Watchdog::Tripped;
                         if let CommandVerdict::Command(_) =
                             node.on_frame(f.id().raw() as u16, f.data())
                         {
+                            if was_tripped {
+                                let t = node.sim().time();
+                                eprintln!("plant-emulator: commands resumed at t = {t:.3} s");
+                                resumed.push(t);
+                            }
                             if awaiting {
                                 round_trips.push(sent_at.elapsed().as_secs_f64() * 1e6);
                                 awaiting = false;
@@ -202,11 +228,38 @@ pub fn run(
                 }
             }
             if let Some(t) = node.step_once() {
+                let last = node.sim().actuators().last_command_at().unwrap_or(0.0);
                 eprintln!(
-                    "plant-emulator: actuator watchdog tripped at t = {t:.3} s (no valid command for {} ms)",
+                    "plant-emulator: actuator watchdog tripped at t = {t:.3} s, last valid command at t = {last:.3} s (timeout {} ms)",
                     (node.sim().car().params().actuator.watchdog_timeout * 1e3).round()
                 );
                 trips.push(t);
+                let peak = node
+                    .sim()
+                    .actuators()
+                    .forces()
+                    .iter()
+                    .fold(0.0f64, |m, f| m.max(f.abs()));
+                events.push(WatchdogEvent {
+                    last_command: last,
+                    tripped: t,
+                    below_one_percent: None,
+                });
+                decaying = Some((events.len() - 1, peak));
+            }
+            if let Some((i, peak)) = decaying {
+                let now = node
+                    .sim()
+                    .actuators()
+                    .forces()
+                    .iter()
+                    .fold(0.0f64, |m, f| m.max(f.abs()));
+                if now <= 0.01 * peak {
+                    let t = node.sim().time();
+                    eprintln!("plant-emulator: actuator forces below 1 % of their value at the trip at t = {t:.3} s");
+                    events[i].below_one_percent = Some(t);
+                    decaying = None;
+                }
             }
         }
         if let Some(csv) = csv.as_mut() {
@@ -253,6 +306,8 @@ pub fn run(
         commands: node.commands_applied(),
         commands_rejected: node.commands_rejected(),
         watchdog_trips: trips,
+        watchdog_events: events,
+        commands_resumed: resumed,
         round_trip_us: [
             percentile(&round_trips, 0.5),
             percentile(&round_trips, 0.99),

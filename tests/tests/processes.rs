@@ -232,3 +232,89 @@ fn bad_configurations_are_one_clear_line_and_a_failure() {
         assert!(!err.contains("panicked"));
     }
 }
+
+#[test]
+fn sigkill_trips_the_emulators_watchdog_and_a_restarted_suspd_takes_control_again() {
+    let dir = out_dir("sigkill");
+    std::fs::create_dir_all(&dir).unwrap();
+    let bins = sibling_binaries().unwrap();
+    let (daemon_bus, emulator_bus, _) = choose_bus(Some("udp")).unwrap();
+    let start_daemon = || {
+        let mut d = Command::new(bins.join("suspd"))
+            .args(["--bus", &daemon_bus, "--controller", "anfsmc"])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        let mut ready = String::new();
+        std::io::BufRead::read_line(
+            &mut std::io::BufReader::new(d.stdout.take().unwrap()),
+            &mut ready,
+        )
+        .unwrap();
+        assert_eq!(ready.trim(), "ready");
+        d
+    };
+    let mut daemon = start_daemon();
+    let mut emulator = Command::new(bins.join("plant-emulator"))
+        .args([
+            "run",
+            "--bus",
+            &emulator_bus,
+            "--road",
+            "paper-bumps",
+            "--duration",
+            "3",
+        ])
+        .arg("--out")
+        .arg(&dir)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Kill suspd during the first bump (1-2 s), while the actuators push hard.
+    std::thread::sleep(Duration::from_millis(1300));
+    daemon.kill().unwrap(); // SIGKILL: no final command
+    daemon.wait().unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    let mut restarted = start_daemon();
+    let out = emulator.wait_with_output().unwrap();
+    unsafe { libc::kill(restarted.id() as libc::pid_t, libc::SIGTERM) };
+    assert!(restarted.wait().unwrap().success());
+    let log = String::from_utf8_lossy(&out.stderr);
+    eprint!("{log}");
+    assert!(out.status.success());
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("emulator.json")).unwrap()).unwrap();
+    let events = summary["watchdog_events"].as_array().unwrap();
+    assert_eq!(events.len(), 1, "one trip: {events:?}");
+    let (last, tripped) = (
+        events[0]["last_command"].as_f64().unwrap(),
+        events[0]["tripped"].as_f64().unwrap(),
+    );
+    let below = events[0]["below_one_percent"]
+        .as_f64()
+        .expect("the force decays");
+    eprintln!(
+        "trip {:.1} ms after the last valid command; below 1 % {:.1} ms after the trip",
+        1e3 * (tripped - last),
+        1e3 * (below - tripped)
+    );
+    assert!(
+        tripped - last <= 0.020 + 1e-9,
+        "tripped {:.4} s after the last command",
+        tripped - last
+    );
+    assert!(
+        below - tripped <= 0.025 + 1e-9,
+        "decayed {:.4} s after the trip",
+        below - tripped
+    );
+    assert!(
+        log.contains("actuator watchdog tripped"),
+        "the trip is logged"
+    );
+    let resumed = summary["commands_resumed"].as_array().unwrap();
+    assert_eq!(resumed.len(), 1, "the restarted suspd was accepted");
+    assert!(resumed[0].as_f64().unwrap() > tripped);
+}

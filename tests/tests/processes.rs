@@ -256,7 +256,7 @@ fn sigkill_trips_the_emulators_watchdog_and_a_restarted_suspd_takes_control_agai
         d
     };
     let mut daemon = start_daemon();
-    let mut emulator = Command::new(bins.join("plant-emulator"))
+    let emulator = Command::new(bins.join("plant-emulator"))
         .args([
             "run",
             "--bus",

@@ -45,6 +45,21 @@ fn in_process(duration: Option<f64>) -> serde_json::Value {
     .unwrap()
 }
 
+/// Starts suspd on a bus and waits for its "ready" line.
+fn start_suspd(bus: &str, law: &str) -> std::process::Child {
+    let mut daemon = Command::new(sibling_binaries().unwrap().join("suspd"))
+        .args(["--bus", bus, "--controller", law])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut ready = String::new();
+    let stdout = daemon.stdout.take().unwrap();
+    std::io::BufRead::read_line(&mut std::io::BufReader::new(stdout), &mut ready).unwrap();
+    assert_eq!(ready.trim(), "ready");
+    daemon
+}
+
 #[test]
 fn lockstep_between_processes_matches_the_in_process_loop_byte_for_byte() {
     let spec = spec("run-lockstep", true, None);
@@ -100,19 +115,7 @@ fn sigterm_sends_a_zero_force_command_and_exits_within_100_ms() {
         panic!()
     };
     let mut chassis = UdpTransport::open(UdpConfig::new(peer.local, peer.peer)).unwrap();
-    let mut daemon = Command::new(sibling_binaries().unwrap().join("suspd"))
-        .args(["--bus", &daemon_bus, "--controller", "lqr"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut ready = String::new();
-    std::io::BufRead::read_line(
-        &mut std::io::BufReader::new(daemon.stdout.take().unwrap()),
-        &mut ready,
-    )
-    .unwrap();
-    assert_eq!(ready.trim(), "ready");
+    let mut daemon = start_suspd(&daemon_bus, "lqr");
     // Drive it active with a heaved body for 200 ms.
     let mut states = plant_emulator::frames::StateEncoder::new();
     let mut x = [0.0; 16];
@@ -239,22 +242,7 @@ fn sigkill_trips_the_emulators_watchdog_and_a_restarted_suspd_takes_control_agai
     std::fs::create_dir_all(&dir).unwrap();
     let bins = sibling_binaries().unwrap();
     let (daemon_bus, emulator_bus, _) = choose_bus(Some("udp")).unwrap();
-    let start_daemon = || {
-        let mut d = Command::new(bins.join("suspd"))
-            .args(["--bus", &daemon_bus, "--controller", "anfsmc"])
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap();
-        let mut ready = String::new();
-        std::io::BufRead::read_line(
-            &mut std::io::BufReader::new(d.stdout.take().unwrap()),
-            &mut ready,
-        )
-        .unwrap();
-        assert_eq!(ready.trim(), "ready");
-        d
-    };
+    let start_daemon = || start_suspd(&daemon_bus, "anfsmc");
     let mut daemon = start_daemon();
     let emulator = Command::new(bins.join("plant-emulator"))
         .args([

@@ -45,6 +45,14 @@ fn in_process(duration: Option<f64>) -> serde_json::Value {
     .unwrap()
 }
 
+/// The processes of these tests are timed: one test at a time, so they do not share the
+/// two cores with each other.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(|p| p.into_inner())
+}
+
 /// Starts suspd on a bus and waits for its "ready" line.
 fn start_suspd(bus: &str, law: &str) -> std::process::Child {
     let mut daemon = Command::new(sibling_binaries().unwrap().join("suspd"))
@@ -62,6 +70,7 @@ fn start_suspd(bus: &str, law: &str) -> std::process::Child {
 
 #[test]
 fn lockstep_between_processes_matches_the_in_process_loop_byte_for_byte() {
+    let _serial = serial();
     let spec = spec("run-lockstep", true, None);
     let report = run(&spec, choose_bus(Some("udp")).unwrap(), |_| {}).unwrap();
     assert_eq!(report["mode"], "lockstep");
@@ -84,6 +93,7 @@ fn lockstep_between_processes_matches_the_in_process_loop_byte_for_byte() {
 
 #[test]
 fn real_time_between_processes_stays_within_5_percent_of_lockstep() {
+    let _serial = serial();
     let spec = spec("run-realtime", false, Some(6.0));
     let started = Instant::now();
     let report = run(&spec, choose_bus(Some("udp")).unwrap(), |_| {}).unwrap();
@@ -110,6 +120,7 @@ fn real_time_between_processes_stays_within_5_percent_of_lockstep() {
 
 #[test]
 fn sigterm_sends_a_zero_force_command_and_exits_within_100_ms() {
+    let _serial = serial();
     let (daemon_bus, peer_bus, _) = choose_bus(Some("udp")).unwrap();
     let canbus::BusSpec::Udp(peer) = peer_bus.parse().unwrap() else {
         panic!()
@@ -178,6 +189,7 @@ fn sigterm_sends_a_zero_force_command_and_exits_within_100_ms() {
 
 #[test]
 fn bad_configurations_are_one_clear_line_and_a_failure() {
+    let _serial = serial();
     let dir = out_dir("bad-configs");
     std::fs::create_dir_all(&dir).unwrap();
     let suspd = sibling_binaries().unwrap().join("suspd");
@@ -238,6 +250,7 @@ fn bad_configurations_are_one_clear_line_and_a_failure() {
 
 #[test]
 fn sigkill_trips_the_emulators_watchdog_and_a_restarted_suspd_takes_control_again() {
+    let _serial = serial();
     let dir = out_dir("sigkill");
     std::fs::create_dir_all(&dir).unwrap();
     let bins = sibling_binaries().unwrap();

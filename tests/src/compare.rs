@@ -4,62 +4,12 @@
 use std::fmt::Write as _;
 
 use plant_emulator::metrics::{Metrics, OutputMetrics};
-use plant_emulator::road::{Drive, RoadSpec};
 use plant_emulator::CarParams;
-use suspd::laws::{LawConfig, LawName};
-use suspd::Vehicle;
+use suspd::laws::LawName;
 
-use crate::lockstep::{run, RunError, RunSpec, Trace};
+pub use crate::lockstep::Bench;
+use crate::lockstep::{run, RunError, Trace};
 use crate::paper;
-
-/// What every run of a comparison shares.
-#[derive(Debug, Clone)]
-pub struct Bench {
-    /// The road.
-    pub road: RoadSpec,
-    /// Speed, duration, seed.
-    pub drive: Drive,
-    /// The plant's car.
-    pub car: CarParams,
-    /// The controller's nominal vehicle.
-    pub vehicle: Vehicle,
-    /// Law gains.
-    pub laws: LawConfig,
-    /// Control rate, Hz.
-    pub control_rate_hz: f64,
-}
-
-impl Bench {
-    /// The default car, vehicle and gains at 500 Hz on a road.
-    pub fn new(road: RoadSpec, speed: f64, seed: u64, duration: Option<f64>) -> Self {
-        let duration = duration.unwrap_or_else(|| road.default_duration());
-        Bench {
-            road,
-            drive: Drive {
-                speed,
-                duration,
-                seed,
-            },
-            car: CarParams::default(),
-            vehicle: Vehicle::default(),
-            laws: LawConfig::default(),
-            control_rate_hz: 500.0,
-        }
-    }
-
-    /// The run of one law.
-    pub fn spec(&self, law: LawName) -> RunSpec {
-        RunSpec {
-            law,
-            road: self.road.clone(),
-            drive: self.drive,
-            car: self.car.clone(),
-            vehicle: self.vehicle.clone(),
-            laws: self.laws.clone(),
-            control_rate_hz: self.control_rate_hz,
-        }
-    }
-}
 
 /// One law's result.
 #[derive(Debug)]

@@ -18,11 +18,9 @@ use suspd::laws::{self, LawConfig, LawName};
 use suspd::Vehicle;
 use suspension_dbc::e2e::E2eConfig;
 
-/// Everything one run needs.
+/// What every run of a comparison shares.
 #[derive(Debug, Clone)]
-pub struct RunSpec {
-    /// The law.
-    pub law: LawName,
+pub struct Bench {
     /// The road.
     pub road: RoadSpec,
     /// Speed, duration, seed.
@@ -33,8 +31,44 @@ pub struct RunSpec {
     pub vehicle: Vehicle,
     /// Law gains.
     pub laws: LawConfig,
-    /// Control cycles per second.
+    /// Control rate, Hz.
     pub control_rate_hz: f64,
+}
+
+impl Bench {
+    /// The default car, vehicle and gains at 500 Hz on a road.
+    pub fn new(road: RoadSpec, speed: f64, seed: u64, duration: Option<f64>) -> Self {
+        let duration = duration.unwrap_or_else(|| road.default_duration());
+        Bench {
+            road,
+            drive: Drive {
+                speed,
+                duration,
+                seed,
+            },
+            car: CarParams::default(),
+            vehicle: Vehicle::default(),
+            laws: LawConfig::default(),
+            control_rate_hz: 500.0,
+        }
+    }
+
+    /// The run of one law.
+    pub fn spec(&self, law: LawName) -> RunSpec {
+        RunSpec {
+            law,
+            bench: self.clone(),
+        }
+    }
+}
+
+/// Everything one run needs: a law on a bench.
+#[derive(Debug, Clone)]
+pub struct RunSpec {
+    /// The law.
+    pub law: LawName,
+    /// Road, car, controller model, gains, rate.
+    pub bench: Bench,
 }
 
 /// Body and seat motion at each control cycle, for plots.
@@ -91,6 +125,7 @@ const WAIT: Duration = Duration::from_secs(1);
 
 /// Runs the closed loop over the whole road; `progress` sees the fraction done.
 pub fn run(spec: &RunSpec, mut progress: impl FnMut(f64)) -> Result<RunOutcome, RunError> {
+    let (law_name, spec) = (spec.law, &spec.bench);
     let car = Car::new(spec.car.clone());
     let g = &spec.car.geometry;
     let road = spec
@@ -100,7 +135,7 @@ pub fn run(spec: &RunSpec, mut progress: impl FnMut(f64)) -> Result<RunOutcome, 
     let dt = 1.0 / spec.control_rate_hz;
     let steps_per_cycle = (dt / sim.dt()).round().max(1.0) as u64;
     let mut plant = PlantNode::new(sim, steps_per_cycle, true, E2eConfig::default());
-    let law = laws::build(spec.law, &spec.laws, &spec.vehicle, dt)?;
+    let law = laws::build(law_name, &spec.laws, &spec.vehicle, dt)?;
     let mut controller = ControllerCore::new(law, CoreConfig::default());
     let bus = InProcessBus::new();
     let (mut plant_port, mut controller_port) = (bus.port(), bus.port());

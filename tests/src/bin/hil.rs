@@ -38,9 +38,8 @@ struct RunArgs {
     /// Control law.
     #[arg(long, default_value = "anfsmc")]
     controller: LawName,
-    /// Road profile.
-    #[arg(long, default_value = "paper-bumps")]
-    road: RoadSpec,
+    #[command(flatten)]
+    drive: DriveArgs,
     /// Wait for each command before stepping (as fast as the two processes go).
     #[arg(long)]
     lockstep: bool,
@@ -50,25 +49,13 @@ struct RunArgs {
     /// Output directory.
     #[arg(long, default_value = "out/run")]
     out: PathBuf,
-    /// Forward speed, m/s.
-    #[arg(long, default_value_t = 20.0)]
-    speed: f64,
-    /// Random-road seed.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
-    /// Run length, s (default: the road's own).
-    #[arg(long)]
-    duration: Option<f64>,
 }
 
 #[derive(clap::Args, Debug)]
-struct CompareArgs {
+struct DriveArgs {
     /// paper-bumps, iso8608:A..H, sine:HZ:AMP, sweep:F0:F1:AMP, step:HEIGHT[:AT], csv:PATH.
     #[arg(long, default_value = "paper-bumps")]
     road: RoadSpec,
-    /// Output directory (created if missing).
-    #[arg(long, default_value = "out/compare")]
-    out: PathBuf,
     /// Forward speed, m/s.
     #[arg(long, default_value_t = 20.0)]
     speed: f64,
@@ -78,6 +65,15 @@ struct CompareArgs {
     /// Run length, s (default: 24 s for paper-bumps, 60 s for iso8608, 10 s otherwise).
     #[arg(long)]
     duration: Option<f64>,
+}
+
+#[derive(clap::Args, Debug)]
+struct CompareArgs {
+    #[command(flatten)]
+    drive: DriveArgs,
+    /// Output directory (created if missing).
+    #[arg(long, default_value = "out/compare")]
+    out: PathBuf,
     /// Skip the robustness runs.
     #[arg(long)]
     no_robustness: bool,
@@ -155,15 +151,13 @@ fn plots(dir: &Path, results: &[LawResult]) -> Result<()> {
 }
 
 fn compare(args: &CompareArgs) -> Result<()> {
-    let CompareArgs {
+    let DriveArgs {
         road,
-        out,
         speed,
         seed,
         duration,
-        ..
-    } = args;
-    let (out, speed) = (out.as_path(), *speed);
+    } = &args.drive;
+    let (out, speed) = (args.out.as_path(), *speed);
     let mut bench = Bench::new(road.clone(), speed, *seed, *duration);
     if let Some(path) = &args.car {
         bench.car = plant_emulator::CarParams::from_file(path)?;
@@ -224,10 +218,10 @@ fn compare(args: &CompareArgs) -> Result<()> {
 fn hil_run(args: &RunArgs) -> Result<()> {
     let spec = hil::hil_run::HilRun {
         controller: args.controller.as_str().to_string(),
-        road: args.road.to_string(),
-        speed: args.speed,
-        seed: args.seed,
-        duration: args.duration,
+        road: args.drive.road.to_string(),
+        speed: args.drive.speed,
+        seed: args.drive.seed,
+        duration: args.drive.duration,
         lockstep: args.lockstep,
         bus: args.bus.clone(),
         out: args.out.clone(),
@@ -236,12 +230,13 @@ fn hil_run(args: &RunArgs) -> Result<()> {
     let bus = hil::hil_run::choose_bus(args.bus.as_deref())?;
     let described = bus.2.clone();
     let duration = args
+        .drive
         .duration
-        .unwrap_or_else(|| args.road.default_duration());
+        .unwrap_or_else(|| args.drive.road.default_duration());
     eprintln!(
         "hil: {} on {} over `{}`, {} ({described})",
         args.controller,
-        args.road,
+        args.drive.road,
         args.out.display(),
         if args.lockstep {
             "lockstep"
@@ -263,7 +258,7 @@ fn hil_run(args: &RunArgs) -> Result<()> {
     println!(
         "{} on {} ({}), {} in {:.1} s",
         args.controller,
-        args.road,
+        args.drive.road,
         report["bus"].as_str().unwrap_or_default(),
         report["mode"].as_str().unwrap_or_default(),
         report["wall_seconds"].as_f64().unwrap_or_default()

@@ -131,6 +131,24 @@ fn decode_can_id(word: u32, payload: &[u8], dlc: usize) -> WireFrame {
     WireFrame::Classic(frame.unwrap_or_else(|_| unreachable!("length checked")))
 }
 
+/// A whole packet holding `frames` (callers keep it within [`MAX_PACKET`]).
+pub fn encode_packet(seq_no: u8, frames: &[WireFrame]) -> Vec<u8> {
+    let mut out = vec![0u8; HEADER_LEN];
+    for f in frames {
+        push_frame(&mut out, f);
+    }
+    let mut header = [0u8; HEADER_LEN];
+    write_header(
+        &mut header,
+        Header {
+            seq_no,
+            count: frames.len() as u16,
+        },
+    );
+    out[..HEADER_LEN].copy_from_slice(&header);
+    out
+}
+
 /// Parses a packet, handing each frame to `on_frame`; nothing is handed out unless the whole
 /// packet parses.
 pub fn parse_packet(

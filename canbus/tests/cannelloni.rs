@@ -2,25 +2,14 @@
 
 #![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 
-use canbus::cannelloni::{parse_packet, push_frame, write_header, Header, PacketError, WireFrame};
+use canbus::cannelloni::{
+    encode_packet, parse_packet, write_header, Header, PacketError, WireFrame,
+};
 use canbus::{CanFault, CanFrame, CanId, FaultClass};
 use proptest::prelude::*;
 
 fn packet(seq_no: u8, frames: &[WireFrame]) -> Vec<u8> {
-    let mut out = vec![0u8; 5];
-    for f in frames {
-        push_frame(&mut out, f);
-    }
-    let mut header = [0u8; 5];
-    write_header(
-        &mut header,
-        Header {
-            seq_no,
-            count: frames.len() as u16,
-        },
-    );
-    out[..5].copy_from_slice(&header);
-    out
+    encode_packet(seq_no, frames)
 }
 
 fn parse(bytes: &[u8]) -> Result<(Header, Vec<WireFrame>), PacketError> {

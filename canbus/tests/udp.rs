@@ -5,7 +5,7 @@
 use std::net::{SocketAddr, UdpSocket};
 use std::time::Duration;
 
-use canbus::cannelloni::{push_frame, write_header, Header, WireFrame};
+use canbus::cannelloni::{encode_packet, WireFrame};
 use canbus::{BusSpec, CanFrame, CanId, Transport, UdpConfig, UdpTransport};
 
 const WAIT: Duration = Duration::from_millis(500);
@@ -81,20 +81,13 @@ fn batching_holds_frames_until_full_or_flushed() {
 }
 
 fn raw_packet(seq_no: u8, frames: &[CanFrame]) -> Vec<u8> {
-    let mut out = vec![0u8; 5];
-    for f in frames {
-        push_frame(&mut out, &WireFrame::Classic(*f));
-    }
-    let mut header = [0u8; 5];
-    write_header(
-        &mut header,
-        Header {
-            seq_no,
-            count: frames.len() as u16,
-        },
-    );
-    out[..5].copy_from_slice(&header);
-    out
+    encode_packet(
+        seq_no,
+        &frames
+            .iter()
+            .map(|f| WireFrame::Classic(*f))
+            .collect::<Vec<_>>(),
+    )
 }
 
 #[test]

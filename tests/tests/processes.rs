@@ -15,6 +15,10 @@ use plant_emulator::road::RoadSpec;
 use suspd::laws::LawName;
 use suspension_dbc::{CmdMode, Message};
 
+#[path = "util/sensor_faults.rs"]
+mod sensor_faults;
+use sensor_faults::start_suspd;
+
 fn out_dir(name: &str) -> PathBuf {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
     let _ = std::fs::remove_dir_all(&dir);
@@ -51,21 +55,6 @@ static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 fn serial() -> std::sync::MutexGuard<'static, ()> {
     SERIAL.lock().unwrap_or_else(|p| p.into_inner())
-}
-
-/// Starts suspd on a bus and waits for its "ready" line.
-fn start_suspd(bus: &str, law: &str) -> std::process::Child {
-    let mut daemon = Command::new(sibling_binaries().unwrap().join("suspd"))
-        .args(["--bus", bus, "--controller", law])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut ready = String::new();
-    let stdout = daemon.stdout.take().unwrap();
-    std::io::BufRead::read_line(&mut std::io::BufReader::new(stdout), &mut ready).unwrap();
-    assert_eq!(ready.trim(), "ready");
-    daemon
 }
 
 #[test]
@@ -320,156 +309,19 @@ fn sigkill_trips_the_emulators_watchdog_and_a_restarted_suspd_takes_control_agai
     assert!(resumed[0].as_f64().unwrap() > tripped);
 }
 
-/// Reads the bus for `span`, keeping the last heartbeat state and every fault count seen.
-fn listen(
-    bus: &mut UdpTransport,
-    span: Duration,
-    states: &mut Vec<suspension_dbc::SuspdState>,
-    counts: &mut std::collections::BTreeMap<i64, f64>,
-) {
-    let until = Instant::now() + span;
-    while Instant::now() < until {
-        let Some(r) = bus
-            .recv_timeout(until.saturating_duration_since(Instant::now()))
-            .unwrap()
-        else {
-            continue;
-        };
-        let f = r.frame().unwrap();
-        match Message::decode(f.id().raw() as u16, f.data()) {
-            Ok(Message::SuspdHeartbeat(hb)) => states.push(hb.suspd_state_value().unwrap()),
-            Ok(Message::SuspdFaultCounts(fc)) => {
-                let spec = suspension_dbc::SuspdFaultCounts::SPEC;
-                let kind = fc.fault_kind_raw();
-                if let Some(s) = spec
-                    .signals
-                    .iter()
-                    .find(|s| s.mux_value == Some(kind as u64))
-                {
-                    counts.insert(kind, s.value(fc.bytes()));
-                }
-            }
-            _ => {}
-        }
-    }
-}
-
 #[test]
 fn injected_sensor_faults_are_counted_by_kind_and_stale_sensors_mean_failsafe_until_a_good_run() {
-    use suspension_dbc::e2e::protect;
-    use suspension_dbc::{StateBodyPos, StateBodyVel, SuspdState};
     let _serial = serial();
     let (daemon_bus, peer_bus, _) = choose_bus(Some("udp")).unwrap();
     let canbus::BusSpec::Udp(peer) = peer_bus.parse().unwrap() else {
-        panic!()
+        panic!("{peer_bus} is not a UDP bus")
     };
     let mut chassis = UdpTransport::open(UdpConfig::new(peer.local, peer.peer)).unwrap();
     let mut daemon = start_suspd(&daemon_bus, "anfsmc");
-    let mut states = plant_emulator::frames::StateEncoder::new();
-    let x = [0.0; 16];
-    let mut heartbeat = Vec::new();
-    let mut counts = std::collections::BTreeMap::new();
-    // Good sets every half millisecond, so every 2 ms control cycle sees a fresh one.
-    let mut send_sets =
-        |chassis: &mut UdpTransport, ms: u64, heartbeat: &mut Vec<SuspdState>, counts: &mut _| {
-            let mut last = None;
-            for _ in 0..2 * ms {
-                let frames = states.encode(&x);
-                for f in &frames {
-                    chassis.send(f).unwrap();
-                }
-                last = Some(frames);
-                listen(chassis, Duration::from_micros(500), heartbeat, counts);
-            }
-            last.unwrap()
-        };
-    let mut last = send_sets(&mut chassis, 100, &mut heartbeat, &mut counts);
-    let waited = Instant::now();
-    while heartbeat.last() != Some(&SuspdState::Active) {
-        assert!(
-            waited.elapsed() < Duration::from_secs(3),
-            "never active: {heartbeat:?}"
-        );
-        last = send_sets(&mut chassis, 20, &mut heartbeat, &mut counts);
-    }
-    // One frame of each fault kind.
-    let body_pos = last[0];
-    let mut bad_crc = body_pos.data().to_vec();
-    bad_crc[0] ^= 0x01;
-    let inject = |chassis: &mut UdpTransport, id: u16, data: &[u8]| {
-        chassis
-            .send(&canbus::CanFrame::new(canbus::CanId::Standard(id), data).unwrap())
+    sensor_faults::run(&mut chassis, &mut |bus, id, data| {
+        bus.send(&canbus::CanFrame::new(canbus::CanId::Standard(id), data).unwrap())
             .unwrap();
-    };
-    inject(&mut chassis, StateBodyPos::ID, &bad_crc); // BAD_CRC
-    inject(&mut chassis, StateBodyPos::ID, &body_pos.data()[..6]); // BAD_LENGTH
-    inject(&mut chassis, StateBodyPos::ID, body_pos.data()); // COUNTER_REPEAT
-    let counter = (body_pos.data()[6] >> 4) % 15;
-    let mut jumped = [0u8; 8];
-    protect(StateBodyPos::SPEC, &mut jumped, (counter + 6) % 15);
-    inject(&mut chassis, StateBodyPos::ID, &jumped); // COUNTER_JUMP
-    let vel_counter = (last[1].data()[6] >> 4) % 15;
-    let mut out_of_range = StateBodyVel::new();
-    StateBodyVel::SPEC
-        .signal("BODY_HEAVE_RATE")
-        .unwrap()
-        .set_raw_unchecked(out_of_range.bytes_mut(), 4090);
-    protect(
-        StateBodyVel::SPEC,
-        out_of_range.bytes_mut(),
-        (vel_counter + 1) % 15,
-    );
-    inject(&mut chassis, StateBodyVel::ID, out_of_range.bytes()); // OUT_OF_RANGE
-    inject(&mut chassis, 0x7AB, &[0; 8]); // UNKNOWN_ID
-                                          // Silence: no valid set for many cycles. The heartbeat says failsafe.
-    heartbeat.clear();
-    listen(
-        &mut chassis,
-        Duration::from_millis(200),
-        &mut heartbeat,
-        &mut counts,
-    );
-    assert_eq!(
-        heartbeat.last(),
-        Some(&SuspdState::Failsafe),
-        "{heartbeat:?}"
-    );
-    for (kind, name) in [
-        (0, "BAD_CRC"),
-        (1, "BAD_LENGTH"),
-        (2, "COUNTER_REPEAT"),
-        (3, "COUNTER_JUMP"),
-        (4, "OUT_OF_RANGE"),
-        (6, "UNKNOWN_ID"),
-    ] {
-        let n = counts.get(&kind).copied().unwrap_or(0.0);
-        eprintln!("{name}: {n}");
-        assert!(n >= 1.0, "{name} counted: {counts:?}");
-    }
-    assert_eq!(counts.get(&0), Some(&1.0));
-    assert_eq!(counts.get(&1), Some(&1.0));
-    assert!(
-        counts.get(&5).copied().unwrap_or(0.0) >= 3.0,
-        "sensor timeouts counted: {counts:?}"
-    );
-    // Good sets again (the stream's counters resynchronise first): failsafe holds for the
-    // recovery run of 25 cycles (50 ms), then active.
-    heartbeat.clear();
-    let resumed = Instant::now();
-    let mut active_after = None;
-    while resumed.elapsed() < Duration::from_secs(5) && active_after.is_none() {
-        send_sets(&mut chassis, 5, &mut heartbeat, &mut counts);
-        if heartbeat.last() == Some(&SuspdState::Active) {
-            active_after = Some(resumed.elapsed());
-        }
-    }
-    let active_after = active_after.expect("back to active");
-    eprintln!("heartbeats after resuming: {heartbeat:?}; active after {active_after:?}");
-    assert_eq!(heartbeat.first(), Some(&SuspdState::Failsafe));
-    assert!(
-        active_after >= Duration::from_millis(50),
-        "active again after {active_after:?}, before the 25-cycle run"
-    );
+    });
     unsafe { libc::kill(daemon.id() as libc::pid_t, libc::SIGTERM) };
     assert!(daemon.wait().unwrap().success());
 }

@@ -1,15 +1,20 @@
-//! `hil run` on a real vcan0 (through tests/vcan-harness): lockstep byte-identical to the
-//! in-process loop, and a real-time run that completes with its overruns reported.
+//! suspd and plant-emulator on a real vcan0 (through tests/vcan-harness): `hil run` in
+//! lockstep byte-identical to the in-process loop, a real-time run that completes with its
+//! overruns reported, and sensor faults injected with can-utils' `cansend`.
 
 #![cfg(target_os = "linux")]
 #![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 
 use std::path::{Path, PathBuf};
 
+use canbus::SocketCanTransport;
 use hil::compare::Bench;
 use hil::hil_run::{choose_bus, run, sibling_binaries, HilRun};
 use plant_emulator::road::RoadSpec;
 use suspd::laws::LawName;
+
+#[path = "util/sensor_faults.rs"]
+mod sensor_faults;
 
 fn spec(name: &str, lockstep: bool, duration: f64) -> HilRun {
     let out: PathBuf = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
@@ -106,4 +111,22 @@ fn real_time_on_vcan0_completes_with_a_report() {
             .unwrap()
             > 1000
     );
+}
+
+#[test]
+#[ignore = "needs a real vcan0: run through tests/vcan-harness (tests/run-all does)"]
+fn cansend_sensor_faults_are_counted_by_kind_and_stale_sensors_mean_failsafe_until_a_good_run() {
+    let mut chassis = SocketCanTransport::open("vcan0").unwrap();
+    let mut daemon = sensor_faults::start_suspd("vcan0", "anfsmc");
+    sensor_faults::run(&mut chassis, &mut |_, id, data| {
+        let hex: String = data.iter().map(|b| format!("{b:02X}")).collect();
+        let frame = format!("{id:03X}#{hex}");
+        let status = std::process::Command::new("cansend")
+            .args(["vcan0", &frame])
+            .status()
+            .expect("cansend (can-utils)");
+        assert!(status.success(), "cansend vcan0 {frame}");
+    });
+    unsafe { libc::kill(daemon.id() as libc::pid_t, libc::SIGTERM) };
+    assert!(daemon.wait().unwrap().success());
 }

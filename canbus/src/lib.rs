@@ -22,6 +22,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub mod candump;
 pub mod cannelloni;
 mod frame;
 mod inproc;

@@ -3,12 +3,15 @@
   load                 load suspension.dbc with strict=True
   decode  < frames     decode JSON lines {"id","data","signals"} and compare the signals
   encode N SEED        print N random JSON lines per message, encoded by cantools
+  candump LOG          decode every frame of a `candump -L` log, every signal in range
 """
+import io
 import json
 import random
 import sys
 
 import cantools
+import cantools.logreader
 
 DBC = sys.argv[1]
 
@@ -70,6 +73,29 @@ def encode(db, count, seed):
             print(json.dumps({"id": message.frame_id, "data": data.hex(), "signals": decoded}))
 
 
+def candump(db, path):
+    per_message = {}
+    with open(path) as log:
+        lines = [line for line in log if line.strip()]
+    parsed = list(cantools.logreader.Parser(io.StringIO("".join(lines))))
+    if len(parsed) != len(lines):
+        sys.exit(f"{path}: cantools parsed {len(parsed)} of {len(lines)} lines")
+    for line, frame in zip(lines, parsed):
+        if frame is None:
+            sys.exit(f"{path}: cantools cannot parse {line.strip()!r}")
+        try:
+            message = db.get_message_by_frame_id(frame.frame_id)
+            decoded = message.decode(frame.data, decode_choices=False, scaling=True)
+        except Exception as error:
+            sys.exit(f"{path}: {line.strip()}: {error}")
+        for name, value in decoded.items():
+            signal = message.get_signal_by_name(name)
+            if not signal.minimum - 1e-9 <= value <= signal.maximum + 1e-9:
+                sys.exit(f"{path}: {line.strip()}: {name} = {value} outside the DBC range")
+        per_message[message.name] = per_message.get(message.name, 0) + 1
+    print(json.dumps({"frames": len(parsed), "per_message": per_message}))
+
+
 if __name__ == "__main__":
     db = load()
     command = sys.argv[2]
@@ -77,6 +103,8 @@ if __name__ == "__main__":
         print(f"cantools {cantools.__version__} loaded {len(db.messages)} messages with strict=True")
     elif command == "decode":
         decode(db)
+    elif command == "candump":
+        candump(db, sys.argv[3])
     elif command == "encode":
         encode(db, int(sys.argv[3]), int(sys.argv[4]))
     else:

@@ -80,15 +80,10 @@ impl CanLog {
         let now = SystemTime::now()
             .duration_since(UNIX_EPOCH)
             .unwrap_or_default();
-        let data: String = frame.data().iter().map(|b| format!("{b:02X}")).collect();
         let _ = writeln!(
             out,
-            "({}.{:06}) {} {:03X}#{}",
-            now.as_secs(),
-            now.subsec_micros(),
-            self.iface,
-            frame.id().raw(),
-            data
+            "{}",
+            canbus::candump::format_line(now, &self.iface, frame)
         );
     }
 }

@@ -130,3 +130,157 @@ fn cansend_sensor_faults_are_counted_by_kind_and_stale_sensors_mean_failsafe_unt
     unsafe { libc::kill(daemon.id() as libc::pid_t, libc::SIGTERM) };
     assert!(daemon.wait().unwrap().success());
 }
+
+/// A child process that ends itself, within 60 s.
+fn finish(mut child: std::process::Child, name: &str) {
+    let until = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            assert!(status.success(), "{name} ended with {status}");
+            return;
+        }
+        if std::time::Instant::now() > until {
+            let _ = child.kill();
+            panic!("{name} did not end within 60 s");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+}
+
+/// A child process stopped with SIGINT, as a user would with Ctrl-C.
+fn interrupt(mut child: std::process::Child, name: &str) {
+    unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGINT) };
+    let status = child.wait().unwrap();
+    assert!(
+        status.success() || status.code().is_none(),
+        "{name} ended with {status}"
+    );
+}
+
+fn can_utils(program: &str, args: &[&str], out: &Path) -> std::process::Child {
+    std::process::Command::new(program)
+        .args(args)
+        .stdout(std::fs::File::create(out).unwrap())
+        .spawn()
+        .unwrap_or_else(|e| panic!("{program} (can-utils): {e}"))
+}
+
+/// The cantools environment `cargo test -p suspension-dbc --test cantools` installs (the VM
+/// has no network, so tests/run-all runs that test first).
+fn cantools_python() -> PathBuf {
+    let python = Path::new(env!("CARGO_TARGET_TMPDIR")).join("cantools-45.1.0-venv/bin/python");
+    assert!(
+        python.exists(),
+        "{} is missing: run `cargo test -p suspension-dbc --test cantools` first",
+        python.display()
+    );
+    python
+}
+
+/// One line of `canbusload` (worst-case bit stuffing): frames and bits in one second.
+fn canbusload_seconds(output: &str, iface: &str) -> Vec<(u64, u64)> {
+    output
+        .lines()
+        .filter_map(|line| {
+            let mut fields = line.split_whitespace();
+            (fields.next()? == iface).then_some(())?;
+            let frames = fields.next()?.parse().ok()?;
+            let bits = fields.next()?.parse().ok()?;
+            Some((frames, bits))
+        })
+        .collect()
+}
+
+#[test]
+#[ignore = "needs a real vcan0: run through tests/vcan-harness (tests/run-all does)"]
+fn can_utils_capture_a_run_both_decoders_read_it_and_canbusload_agrees_with_the_dbc() {
+    let run_spec = spec("vcan-can-utils", false, 6.0);
+    std::fs::create_dir_all(&run_spec.out).unwrap();
+    let capture = run_spec.out.join("candump.log");
+    let load = run_spec.out.join("canbusload.txt");
+    // A 4 MiB socket buffer: the VM's CPUs are slow and a burst must not overflow it.
+    // It ends itself after a silent second, having read everything queued: the VM's CPUs are
+    // slow and, stopped by a signal, it would leave a backlog unread.
+    let candump = can_utils(
+        "candump",
+        &["-L", "-r", "4194304", "-T", "1000", "vcan0"],
+        &capture,
+    );
+    let canbusload = can_utils("canbusload", &["vcan0@1000000"], &load);
+    std::thread::sleep(std::time::Duration::from_millis(300)); // let both bind
+    let report = run(&run_spec, choose_bus(Some("vcan0")).unwrap(), |_| {}).unwrap();
+    finish(candump, "candump");
+    interrupt(canbusload, "canbusload");
+    eprintln!(
+        "overruns {}, failsafe entries {}",
+        report["faults"]["overruns"], report["faults"]["failsafe_entries"]
+    );
+
+    // Every captured frame decodes with the project's decoder...
+    let text = std::fs::read_to_string(&capture).unwrap();
+    let mut per_id = std::collections::BTreeMap::<u32, u64>::new();
+    for line in text.lines() {
+        let logged = canbus::candump::parse_line(line).unwrap();
+        let f = logged.frame;
+        assert_eq!(logged.iface, "vcan0");
+        if let Err(e) = suspension_dbc::Message::decode(f.id().raw() as u16, f.data()) {
+            panic!("{line}: {e}");
+        }
+        *per_id.entry(f.id().raw()).or_default() += 1;
+    }
+    let captured: u64 = per_id.values().sum();
+    let seconds = canbusload_seconds(&std::fs::read_to_string(&load).unwrap(), "vcan0@1000000");
+    let on_the_bus: u64 = seconds.iter().map(|(frames, _)| frames).sum();
+    eprintln!("candump captured {captured} frames, canbusload counted {on_the_bus}: {per_id:x?}");
+    assert_eq!(captured, on_the_bus, "candump lost frames");
+    assert!(captured > 6 * 3000 / 2, "{captured} frames in a 6 s run");
+    assert_eq!(per_id.len(), 9, "every message of the session: {per_id:x?}");
+
+    // ...and with cantools.
+    let dbc = Path::new(env!("CARGO_MANIFEST_DIR")).join("../dbc/suspension.dbc");
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../dbc/tests/cantools_check.py");
+    let out = std::process::Command::new(cantools_python())
+        .args(["-W", "error"])
+        .arg(&script)
+        .arg(&dbc)
+        .arg("candump")
+        .arg(&capture)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "cantools: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let decoded: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    eprintln!("cantools: {decoded}");
+    assert_eq!(decoded["frames"].as_u64(), Some(captured));
+
+    // canbusload's whole seconds inside the session against the DBC's worst case.
+    eprintln!("canbusload (frames, bits) per second: {seconds:?}");
+    let busy: Vec<u64> = seconds
+        .iter()
+        .filter(|(frames, _)| *frames > 0)
+        .map(|(_, bits)| *bits)
+        .collect();
+    // The first and last busy seconds are partial: the run starts and ends inside them.
+    let mut whole = busy[1..busy.len().saturating_sub(1).max(1)].to_vec();
+    assert!(whole.len() >= 3, "whole busy seconds: {whole:?}");
+    whole.sort_unstable();
+    let measured = whole[whole.len() / 2] as f64;
+    let rate = suspension_dbc::bus_load::default_control_rate_hz();
+    let computed = suspension_dbc::bus_load::bits_per_second(
+        suspension_dbc::bus_load::MeasurementGroup::State,
+        rate,
+    );
+    eprintln!(
+        "canbusload median {measured} bit/s ({:.1} %), DBC {computed} bit/s ({:.1} %) at {rate} Hz: {:+.2} %",
+        measured / 1e4,
+        computed / 1e4,
+        100.0 * (measured / computed - 1.0)
+    );
+    assert!(
+        (measured / computed - 1.0).abs() < 0.10,
+        "canbusload {measured} bit/s against the DBC's {computed}"
+    );
+}

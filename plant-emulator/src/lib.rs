@@ -7,6 +7,7 @@
 //! maths does no I/O; the binary wraps it.
 
 pub mod actuator;
+pub mod arming;
 pub mod frames;
 pub mod linear;
 pub mod metrics;

@@ -97,6 +97,10 @@ enum Command {
         /// Wait for the command of each step before stepping.
         #[arg(long)]
         lockstep: bool,
+        /// Real time only: before the road starts, publish the car at rest until the
+        /// controller's heartbeat has been steadily ACTIVE, waiting at most SECONDS.
+        #[arg(long, value_name = "SECONDS", conflicts_with = "lockstep")]
+        arm_timeout: Option<f64>,
         /// Directory for metrics.json, emulator.json, can.log (candump -L) and states.csv.
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
@@ -171,6 +175,7 @@ fn try_main() -> Result<()> {
             seed,
             rate,
             lockstep,
+            arm_timeout,
             out,
             car,
         } => {
@@ -210,6 +215,7 @@ fn try_main() -> Result<()> {
                 lockstep,
                 out,
                 command_timeout: std::time::Duration::from_millis(200),
+                arm_timeout,
             };
             let summary = plant_emulator::runtime::run(node, cycles, &config, stop)?;
             println!("{}", serde_json::to_string(&summary)?);

@@ -11,6 +11,8 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use canbus::{BusSpec, CanFrame};
 use serde::Serialize;
 
+use crate::actuator::ActuatorCommand;
+use crate::arming::{arm, Armed};
 use crate::frames::CommandVerdict;
 use crate::metrics::Metrics;
 use crate::node::PlantNode;
@@ -28,6 +30,8 @@ pub struct RunConfig {
     pub out: Option<PathBuf>,
     /// Give up waiting for a command in lockstep after this long.
     pub command_timeout: Duration,
+    /// Real time: arm first ([`crate::arming`]), waiting at most this long, s.
+    pub arm_timeout: Option<f64>,
 }
 
 /// What the run measured.
@@ -53,6 +57,8 @@ pub struct RunSummary {
     /// STATE set written to command received, µs (p50, p99, max), on the emulator's
     /// monotonic clock.
     pub round_trip_us: [f64; 3],
+    /// What arming saw, when the run was armed.
+    pub armed: Option<Armed>,
     /// Performance indices.
     pub metrics: Metrics,
 }
@@ -84,6 +90,42 @@ impl CanLog {
             out,
             "{}",
             canbus::candump::format_line(now, &self.iface, frame)
+        );
+    }
+}
+
+/// One row of states.csv: time, the eight positions, the five device forces.
+fn write_csv_row(out: &mut impl Write, sim: &crate::sim::Simulation) {
+    let x = sim.state();
+    let f = sim.actuators().forces();
+    let _ = writeln!(
+        out,
+        "{:.4},{},{},{},{},{},{},{},{},{:.1},{:.1},{:.1},{:.1},{:.1}",
+        sim.time(),
+        x[0],
+        x[1],
+        x[2],
+        x[3],
+        x[4],
+        x[5],
+        x[6],
+        x[7],
+        f[0],
+        f[1],
+        f[2],
+        f[3],
+        f[4]
+    );
+}
+
+/// Locks every page in memory, so no page fault (of code run for the first time, or of a
+/// binary on a network file system) stalls the real-time loop; a warning when not allowed.
+fn lock_memory() {
+    // SAFETY: mlockall has no memory-safety preconditions.
+    if unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } != 0 {
+        eprintln!(
+            "plant-emulator: warning: mlockall failed ({}); page faults may stall the loop",
+            std::io::Error::last_os_error()
         );
     }
 }
@@ -131,6 +173,46 @@ pub fn run(
         None => (CanLog { out: None, iface }, None),
     };
     let period = Duration::from_secs_f64(1.0 / config.control_rate_hz);
+    let node_steps = node.steps_per_cycle();
+    let armed = match config.arm_timeout {
+        Some(seconds) if !config.lockstep => {
+            anyhow::ensure!(
+                seconds.is_finite() && seconds > 0.0,
+                "--arm-timeout {seconds} must be a positive number of seconds"
+            );
+            let timeout = Duration::from_secs_f64(seconds);
+            lock_memory();
+            // A scratch car on a flat road runs the real step and CSV code while arming.
+            let mut scratch = crate::sim::Simulation::new(
+                node.sim().car().clone(),
+                Box::new(crate::arming::Flat),
+            );
+            let mut row = Vec::new();
+            let mut warm_up = || {
+                scratch.command(ActuatorCommand::ZERO_FORCE);
+                for _ in 0..node_steps {
+                    scratch.step();
+                }
+                row.clear();
+                write_csv_row(&mut row, &scratch);
+                std::hint::black_box(&row);
+            };
+            let armed = arm(
+                bus.as_mut(),
+                &mut node,
+                period,
+                timeout,
+                &mut |f| log.line(f),
+                &mut warm_up,
+            )?;
+            eprintln!(
+                "plant-emulator: armed after {:.3} s (controller failsafe entries so far: {})",
+                armed.waited_s, armed.controller_failsafe_entries
+            );
+            Some(armed)
+        }
+        _ => None,
+    };
     let start = Instant::now();
     let mut round_trips = Vec::with_capacity(cycles as usize);
     let mut trips = Vec::new();
@@ -258,26 +340,7 @@ pub fn run(
             }
         }
         if let Some(csv) = csv.as_mut() {
-            let x = node.sim().state();
-            let f = node.sim().actuators().forces();
-            let _ = writeln!(
-                csv,
-                "{:.4},{},{},{},{},{},{},{},{},{:.1},{:.1},{:.1},{:.1},{:.1}",
-                node.sim().time(),
-                x[0],
-                x[1],
-                x[2],
-                x[3],
-                x[4],
-                x[5],
-                x[6],
-                x[7],
-                f[0],
-                f[1],
-                f[2],
-                f[3],
-                f[4]
-            );
+            write_csv_row(csv, node.sim());
         }
     }
     let status = node.status_frame(true);
@@ -303,6 +366,7 @@ pub fn run(
         watchdog_trips: trips,
         watchdog_events: events,
         commands_resumed: resumed,
+        armed,
         round_trip_us: [
             percentile(&round_trips, 0.5),
             percentile(&round_trips, 0.99),

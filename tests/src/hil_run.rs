@@ -185,6 +185,9 @@ pub fn run(
     }
     if spec.lockstep {
         emulator_cmd.arg("--lockstep");
+    } else {
+        // The road starts once suspd is steadily in control: start-up is not on the clock.
+        emulator_cmd.args(["--arm-timeout", "30"]);
     }
     let started = Instant::now();
     let mut emulator = emulator_cmd
@@ -219,6 +222,15 @@ pub fn run(
     };
     let suspd_stats = read("suspd.json")?;
     let emulator = read("emulator.json")?;
+    // suspd counts over its whole life; the run is the road, after arming.
+    let before_road = |key: &str| emulator["armed"][key].as_u64().unwrap_or(0);
+    let during_road =
+        |total: &Value, key: &str| total.as_u64().map(|n| n.saturating_sub(before_road(key)));
+    let overruns = during_road(&suspd_stats["overruns"], "controller_overruns");
+    let failsafe_entries = during_road(
+        &suspd_stats["failsafe_entries"],
+        "controller_failsafe_entries",
+    );
     let report = json!({
         "bus": described,
         "controller": spec.controller,
@@ -234,8 +246,13 @@ pub fn run(
             "emulator_round_trip_us": { "p50": emulator["round_trip_us"][0], "p99": emulator["round_trip_us"][1], "max": emulator["round_trip_us"][2] },
         },
         "faults": {
-            "overruns": suspd_stats["overruns"],
-            "failsafe_entries": suspd_stats["failsafe_entries"],
+            "overruns": overruns,
+            "failsafe_entries": failsafe_entries,
+            "before_the_road": {
+                "armed_after_s": emulator["armed"]["waited_s"],
+                "overruns": emulator["armed"]["controller_overruns"],
+                "failsafe_entries": emulator["armed"]["controller_failsafe_entries"],
+            },
             "rejected_by_kind": suspd_stats["faults"],
             "commands_rejected_by_emulator": emulator["commands_rejected"],
             "watchdog_trips_s": emulator["watchdog_trips"],

@@ -9,6 +9,7 @@
 //! command; SIGHUP reloads the law gains; SIGUSR1 logs the statistics.
 
 pub mod clock;
+pub mod phase;
 pub mod realtime;
 pub mod stats;
 
@@ -26,6 +27,7 @@ use crate::config::{Config, ConfigError, Pacing};
 use crate::controller::{ControllerCore, CoreConfig, DaemonState};
 use crate::frames::{FaultKind, Verdict};
 use crate::laws;
+use phase::PhaseLock;
 use stats::{percentiles, record, LoopStats, Percentiles};
 
 /// Why the daemon could not run.
@@ -227,12 +229,11 @@ pub fn run(
     let mut stats = LoopStats::default();
     let mut set_stamp = SystemTime::now();
     let mut set_mono_ns = 0u64;
-    // The fixed-rate schedule is phased once to the first STATE set, so a cycle runs just
-    // after each set arrives instead of up to a period later.
-    let mut phased = false;
-    let phase_offset_ns = 150_000u64.min(period_ns_of(rate) / 4);
-    let mut last_state = core.state();
+    // The fixed-rate schedule follows the STATE sets' phase, so a cycle runs just after
+    // each set arrives instead of up to a period later.
     let period_ns = period_ns_of(rate);
+    let mut phase = PhaseLock::new(period_ns, 150_000u64.min(period_ns / 4), 25);
+    let mut last_state = core.state();
     let mut deadline = clock::monotonic_ns() + period_ns;
     let handle =
         |stamped: Stamped, core: &mut ControllerCore, set_stamp: &mut (SystemTime, u64)| {
@@ -295,15 +296,12 @@ pub fn run(
             last_state = out.state;
         }
         if config.daemon.pacing == Pacing::FixedRate {
-            deadline += period_ns;
-            if out.fresh && !phased {
-                phased = true;
-                let mut aligned = set_mono_ns + phase_offset_ns;
-                while aligned <= clock::monotonic_ns() {
-                    aligned += period_ns;
-                }
-                deadline = aligned;
-            }
+            let shift = if out.fresh {
+                phase.observe(deadline, set_mono_ns)
+            } else {
+                0
+            };
+            deadline = deadline.saturating_add_signed(period_ns as i64 + shift);
             let now = clock::monotonic_ns();
             if now > deadline {
                 // Missed: skip the cycles that passed instead of bursting to catch up.

@@ -297,11 +297,18 @@ fn hil_run(args: &RunArgs) -> Result<()> {
     show("sensor-to-actuator", &l["sensor_to_actuator"]);
     let f = &report["faults"];
     println!(
-        "overruns {}, failsafe entries {}, watchdog trips {}",
+        "on the road: overruns {}, failsafe entries {}, watchdog trips {}",
         f["overruns"],
         f["failsafe_entries"],
         f["watchdog_trips_s"].as_array().map_or(0, Vec::len)
     );
+    let before = &f["before_the_road"];
+    if let Some(armed_after) = before["armed_after_s"].as_f64() {
+        println!(
+            "before it: suspd steadily active after {armed_after:.2} s (overruns {}, failsafe entries {})",
+            before["overruns"], before["failsafe_entries"]
+        );
+    }
     println!(
         "wrote {}/report.json, can.log, states.csv, seat/heave/pitch/roll.svg",
         args.out.display()

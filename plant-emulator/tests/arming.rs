@@ -1,0 +1,107 @@
+//! Arming: the road waits for a steady run of ACTIVE heartbeats with an unchanged failsafe
+//! count, and gives up with a clear error when no controller takes control.
+
+#![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
+
+use std::time::Duration;
+
+use canbus::{CanFrame, CanId, InProcessBus, Transport};
+use plant_emulator::arming::{arm, ArmError, Flat, STEADY_HEARTBEATS};
+use plant_emulator::node::PlantNode;
+use plant_emulator::sim::Simulation;
+use plant_emulator::{Car, CarParams};
+use suspension_dbc::e2e::{E2eConfig, E2eSender};
+use suspension_dbc::{SuspdHeartbeat, SuspdState};
+
+fn node() -> PlantNode {
+    let sim = Simulation::new(Car::new(CarParams::default()), Box::new(Flat));
+    PlantNode::new(sim, 2, false, E2eConfig::default())
+}
+
+/// A controller's heartbeats: each (state, failsafe entries) sent once the emulator has
+/// published a set.
+fn controller(bus: InProcessBus, beats: Vec<(SuspdState, f64)>) -> std::thread::JoinHandle<()> {
+    let mut port = bus.port();
+    std::thread::spawn(move || {
+        let mut e2e = E2eSender::new();
+        for (state, entries) in beats {
+            // Wait for a STATE set, then answer it with a heartbeat.
+            while port
+                .recv_timeout(Duration::from_millis(500))
+                .unwrap()
+                .is_some_and(|r| r.frame().is_none_or(|f| f.id().raw() != 0x200))
+            {}
+            let mut hb = SuspdHeartbeat::new();
+            hb.set_suspd_state_value(state);
+            hb.set_failsafe_entries(entries).unwrap();
+            hb.set_overruns(7.0).unwrap();
+            e2e.protect(SuspdHeartbeat::SPEC, hb.bytes_mut());
+            let f = CanFrame::from_payload(CanId::Standard(SuspdHeartbeat::ID), *hb.bytes());
+            if port.send(&f).is_err() {
+                return;
+            }
+        }
+    })
+}
+
+#[test]
+fn the_road_waits_for_a_steady_run_of_active_heartbeats() {
+    use SuspdState::{Active, Failsafe, WaitingForSensors};
+    let bus = InProcessBus::new();
+    let mut emulator = bus.port();
+    // Waiting, two active, a failsafe (count 1), then active: the steady run starts after
+    // the failsafe and arms on the last beat.
+    let mut beats = vec![
+        (WaitingForSensors, 0.0),
+        (Active, 0.0),
+        (Active, 0.0),
+        (Failsafe, 1.0),
+    ];
+    beats.extend(std::iter::repeat_n(
+        (Active, 1.0),
+        STEADY_HEARTBEATS as usize,
+    ));
+    let sent = beats.len();
+    let peer = controller(bus.clone(), beats);
+    let mut published = 0usize;
+    let mut warm_ups = 0usize;
+    let mut node = node();
+    let armed = arm(
+        &mut emulator,
+        &mut node,
+        Duration::from_millis(2),
+        Duration::from_secs(5),
+        &mut |f| published += usize::from(f.id().raw() == 0x200),
+        &mut || warm_ups += 1,
+    )
+    .unwrap();
+    peer.join().unwrap();
+    assert_eq!(armed.controller_failsafe_entries, 1);
+    assert_eq!(armed.controller_overruns, 7);
+    assert!(published >= sent, "{published} sets for {sent} heartbeats");
+    assert!(warm_ups >= sent);
+    // The car was not stepped: the road has not started.
+    assert_eq!(node.sim().steps(), 0);
+}
+
+#[test]
+fn no_controller_is_a_clear_timeout() {
+    let bus = InProcessBus::new();
+    let mut emulator = bus.port();
+    let error = arm(
+        &mut emulator,
+        &mut node(),
+        Duration::from_millis(2),
+        Duration::from_millis(100),
+        &mut |_| {},
+        &mut || {},
+    )
+    .unwrap_err();
+    assert!(matches!(error, ArmError::Timeout(_)));
+    assert!(
+        error
+            .to_string()
+            .starts_with("no controller in control within 100ms"),
+        "{error}"
+    );
+}

@@ -94,6 +94,15 @@ impl CanLog {
     }
 }
 
+/// The share of a real-time cycle kept for the plant's own steps after its commands are read.
+const COMPUTE_MARGIN: f64 = 0.1;
+
+fn sleep_until(deadline: Instant) {
+    if let Some(wait) = deadline.checked_duration_since(Instant::now()) {
+        std::thread::sleep(wait);
+    }
+}
+
 /// One row of states.csv: time, the eight positions, the five device forces.
 fn write_csv_row(out: &mut impl Write, sim: &crate::sim::Simulation) {
     let x = sim.state();
@@ -225,6 +234,10 @@ pub fn run(
         if stop.load(Ordering::Relaxed) {
             break;
         }
+        if !config.lockstep {
+            // Each set goes out on its cycle's wall-clock time.
+            sleep_until(start + period.mul_f64(cycle as f64));
+        }
         let mut frames: Vec<CanFrame> = node.state_frames().to_vec();
         if cycle % 10 == 0 {
             frames.push(node.status_frame(false));
@@ -272,38 +285,29 @@ pub fn run(
                 }
             }
         }
-        // Real time: each plant step on its wall-clock deadline, commands applied the step
-        // after they arrive. Lockstep: the cycle's steps at once, the command already in.
-        let steps = node.steps_per_cycle();
-        for step in 0..steps {
-            if !config.lockstep {
-                // Inputs are read half a plant step into each step, as an I/O phase.
-                let deadline =
-                    start + period.mul_f64(cycle as f64 + (step as f64 + 0.5) / steps as f64);
-                if let Some(wait) = deadline.checked_duration_since(Instant::now()) {
-                    std::thread::sleep(wait);
-                }
-                while let Some(r) = bus.recv_timeout(Duration::ZERO)? {
-                    if let Some(f) = r.frame() {
-                        log.line(f);
-                        let was_tripped =
-                            node.sim().watchdog() == crate::actuator::Watchdog::Tripped;
-                        if let CommandVerdict::Command(_) =
-                            node.on_frame(f.id().raw() as u16, f.data())
-                        {
-                            if was_tripped {
-                                let t = node.sim().time();
-                                eprintln!("plant-emulator: commands resumed at t = {t:.3} s");
-                                resumed.push(t);
-                            }
-                            if awaiting {
-                                round_trips.push(sent_at.elapsed().as_secs_f64() * 1e6);
-                                awaiting = false;
-                            }
-                        }
+        // Real time: commands are read once, late in the cycle (the newest wins), then the
+        // cycle's plant steps run at once, before the next set is due: the controller has
+        // the whole cycle but a compute margin to answer. Lockstep: the command is already in.
+        if !config.lockstep {
+            sleep_until(start + period.mul_f64(cycle as f64 + 1.0 - COMPUTE_MARGIN));
+            while let Some(r) = bus.recv_timeout(Duration::ZERO)? {
+                let Some(f) = r.frame() else { continue };
+                log.line(f);
+                let was_tripped = node.sim().watchdog() == crate::actuator::Watchdog::Tripped;
+                if let CommandVerdict::Command(_) = node.on_frame(f.id().raw() as u16, f.data()) {
+                    if was_tripped {
+                        let t = node.sim().time();
+                        eprintln!("plant-emulator: commands resumed at t = {t:.3} s");
+                        resumed.push(t);
+                    }
+                    if awaiting {
+                        round_trips.push(sent_at.elapsed().as_secs_f64() * 1e6);
+                        awaiting = false;
                     }
                 }
             }
+        }
+        for _ in 0..node.steps_per_cycle() {
             if let Some(t) = node.step_once() {
                 let last = node.sim().actuators().last_command_at().unwrap_or(0.0);
                 eprintln!(

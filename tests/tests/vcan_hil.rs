@@ -96,11 +96,9 @@ fn real_time_on_vcan0_completes_with_a_report() {
                 100.0 * (a / b - 1.0)
             );
             assert!(a.is_finite() && a > 0.0);
-            // A failsafe entry withholds commands and an overrun skips them: such a run is
-            // not the in-process one. A run on the road without either is held to 5 %. (In
-            // the TCG VM, runs without a failsafe but with 10-20 overruns have come out
-            // 4-8 % off in heave acceleration: the VM's stalls, reported, not hidden.)
-            if faults["failsafe_entries"] == 0 && faults["overruns"] == 0 {
+            // A failsafe entry on the road withholds commands for at least 25 cycles: such a
+            // run is not the in-process one. Without one it is held to 5 %, overruns or not.
+            if faults["failsafe_entries"] == 0 {
                 assert!((a / b - 1.0).abs() < 0.05, "{o}.{k}: {a} vs {b}");
             }
         }

@@ -309,8 +309,8 @@ fn sigkill_trips_the_emulators_watchdog_and_a_restarted_suspd_takes_control_agai
     assert!(resumed[0].as_f64().unwrap() > tripped);
 }
 
-#[test]
-fn injected_sensor_faults_are_counted_by_kind_and_stale_sensors_mean_failsafe_until_a_good_run() {
+/// suspd on a fresh UDP pair, the test as the chassis on the other end; SIGTERM after.
+fn with_suspd_over_udp(scenario: impl FnOnce(&mut UdpTransport)) {
     let _serial = serial();
     let (daemon_bus, peer_bus, _) = choose_bus(Some("udp")).unwrap();
     let canbus::BusSpec::Udp(peer) = peer_bus.parse().unwrap() else {
@@ -318,10 +318,29 @@ fn injected_sensor_faults_are_counted_by_kind_and_stale_sensors_mean_failsafe_un
     };
     let mut chassis = UdpTransport::open(UdpConfig::new(peer.local, peer.peer)).unwrap();
     let mut daemon = start_suspd(&daemon_bus, "anfsmc");
-    sensor_faults::run(&mut chassis, &mut |bus, id, data| {
-        bus.send(&canbus::CanFrame::new(canbus::CanId::Standard(id), data).unwrap())
-            .unwrap();
-    });
+    scenario(&mut chassis);
     unsafe { libc::kill(daemon.id() as libc::pid_t, libc::SIGTERM) };
     assert!(daemon.wait().unwrap().success());
+}
+
+#[test]
+fn injected_sensor_faults_are_counted_by_kind() {
+    with_suspd_over_udp(|chassis| {
+        sensor_faults::rejected_frames_are_counted_by_kind(chassis, &mut |bus, id, data| {
+            bus.send(&canbus::CanFrame::new(canbus::CanId::Standard(id), data).unwrap())
+                .unwrap();
+        })
+    });
+}
+
+#[test]
+fn no_valid_sensor_set_for_three_cycles_means_failsafe() {
+    with_suspd_over_udp(|chassis| sensor_faults::silence_means_failsafe(chassis));
+}
+
+#[test]
+fn failsafe_returns_to_active_only_after_a_run_of_good_cycles() {
+    with_suspd_over_udp(|chassis| {
+        sensor_faults::active_again_only_after_a_run_of_good_cycles(chassis)
+    });
 }

@@ -113,22 +113,43 @@ fn real_time_on_vcan0_completes_with_a_report() {
     );
 }
 
-#[test]
-#[ignore = "needs a real vcan0: run through tests/vcan-harness (tests/run-all does)"]
-fn cansend_sensor_faults_are_counted_by_kind_and_stale_sensors_mean_failsafe_until_a_good_run() {
+/// suspd on vcan0, the test as the chassis on its own socket; SIGTERM after.
+fn with_suspd_on_vcan0(scenario: impl FnOnce(&mut SocketCanTransport)) {
     let mut chassis = SocketCanTransport::open("vcan0").unwrap();
     let mut daemon = sensor_faults::start_suspd("vcan0", "anfsmc");
-    sensor_faults::run(&mut chassis, &mut |_, id, data| {
-        let hex: String = data.iter().map(|b| format!("{b:02X}")).collect();
-        let frame = format!("{id:03X}#{hex}");
-        let status = std::process::Command::new("cansend")
-            .args(["vcan0", &frame])
-            .status()
-            .expect("cansend (can-utils)");
-        assert!(status.success(), "cansend vcan0 {frame}");
-    });
+    scenario(&mut chassis);
     unsafe { libc::kill(daemon.id() as libc::pid_t, libc::SIGTERM) };
     assert!(daemon.wait().unwrap().success());
+}
+
+#[test]
+#[ignore = "needs a real vcan0: run through tests/vcan-harness (tests/run-all does)"]
+fn sensor_faults_injected_with_cansend_are_counted_by_kind() {
+    with_suspd_on_vcan0(|chassis| {
+        sensor_faults::rejected_frames_are_counted_by_kind(chassis, &mut |_, id, data| {
+            let hex: String = data.iter().map(|b| format!("{b:02X}")).collect();
+            let frame = format!("{id:03X}#{hex}");
+            let status = std::process::Command::new("cansend")
+                .args(["vcan0", &frame])
+                .status()
+                .expect("cansend (can-utils)");
+            assert!(status.success(), "cansend vcan0 {frame}");
+        })
+    });
+}
+
+#[test]
+#[ignore = "needs a real vcan0: run through tests/vcan-harness (tests/run-all does)"]
+fn no_valid_sensor_set_on_vcan0_for_three_cycles_means_failsafe() {
+    with_suspd_on_vcan0(|chassis| sensor_faults::silence_means_failsafe(chassis));
+}
+
+#[test]
+#[ignore = "needs a real vcan0: run through tests/vcan-harness (tests/run-all does)"]
+fn failsafe_on_vcan0_returns_to_active_only_after_a_run_of_good_cycles() {
+    with_suspd_on_vcan0(|chassis| {
+        sensor_faults::active_again_only_after_a_run_of_good_cycles(chassis)
+    });
 }
 
 /// A child process that ends itself, within 60 s.

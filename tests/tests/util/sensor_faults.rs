@@ -89,55 +89,106 @@ fn send_sets(
 /// Puts one raw frame (standard id, payload) on the bus, by the chassis' socket or otherwise.
 pub type Injector<'a> = &'a mut dyn FnMut(&mut dyn Transport, u16, &[u8]);
 
-/// Runs the scenario against a suspd already listening on the chassis' bus.
-pub fn run(chassis: &mut dyn Transport, inject: Injector) {
-    let mut encoder = plant_emulator::frames::StateEncoder::new();
-    let mut heard = Heard::default();
-    let mut last = send_sets(chassis, &mut encoder, 100, &mut heard);
-    let waited = Instant::now();
-    while heard.states.last() != Some(&SuspdState::Active) {
-        assert!(
-            waited.elapsed() < Duration::from_secs(5),
-            "never active: {:?}",
-            heard.states
-        );
-        last = send_sets(chassis, &mut encoder, 20, &mut heard);
+/// The chassis side of a test: publishes good STATE sets and keeps what suspd says.
+pub struct Chassis<'a> {
+    bus: &'a mut dyn Transport,
+    encoder: plant_emulator::frames::StateEncoder,
+    heard: Heard,
+    last: Vec<canbus::CanFrame>,
+}
+
+impl<'a> Chassis<'a> {
+    /// Sends good sets until suspd's heartbeat says ACTIVE.
+    pub fn until_active(bus: &'a mut dyn Transport) -> Self {
+        let mut chassis = Chassis {
+            bus,
+            encoder: plant_emulator::frames::StateEncoder::new(),
+            heard: Heard::default(),
+            last: Vec::new(),
+        };
+        chassis.send_sets(100);
+        let waited = Instant::now();
+        while chassis.heard.states.last() != Some(&SuspdState::Active) {
+            assert!(
+                waited.elapsed() < Duration::from_secs(5),
+                "never active: {:?}",
+                chassis.heard.states
+            );
+            chassis.send_sets(20);
+        }
+        chassis
     }
 
-    // One frame of each fault kind.
-    let body_pos = &last[0];
-    let mut bad_crc = body_pos.data().to_vec();
-    bad_crc[0] ^= 0x01;
-    inject(chassis, StateBodyPos::ID, &bad_crc); // BAD_CRC
-    inject(chassis, StateBodyPos::ID, &body_pos.data()[..6]); // BAD_LENGTH
-    inject(chassis, StateBodyPos::ID, body_pos.data()); // COUNTER_REPEAT
-    let counter = (body_pos.data()[6] >> 4) % 15;
-    let mut jumped = [0u8; 8];
-    protect(StateBodyPos::SPEC, &mut jumped, (counter + 6) % 15);
-    inject(chassis, StateBodyPos::ID, &jumped); // COUNTER_JUMP
-    let vel_counter = (last[1].data()[6] >> 4) % 15;
-    let mut out_of_range = StateBodyVel::new();
-    StateBodyVel::SPEC
-        .signal("BODY_HEAVE_RATE")
-        .unwrap()
-        .set_raw_unchecked(out_of_range.bytes_mut(), 4090);
-    protect(
-        StateBodyVel::SPEC,
-        out_of_range.bytes_mut(),
-        (vel_counter + 1) % 15,
-    );
-    inject(chassis, StateBodyVel::ID, out_of_range.bytes()); // OUT_OF_RANGE
-    inject(chassis, 0x7AB, &[0; 8]); // UNKNOWN_ID
+    fn send_sets(&mut self, ms: u64) {
+        self.last = send_sets(self.bus, &mut self.encoder, ms, &mut self.heard);
+    }
 
-    // Silence: no valid set for many cycles. The heartbeat says failsafe.
-    heard.states.clear();
-    heard.listen(chassis, Duration::from_millis(300));
-    assert_eq!(
-        heard.states.last(),
-        Some(&SuspdState::Failsafe),
-        "{:?}",
-        heard.states
-    );
+    /// One frame of each kind suspd must reject, built from the last good set.
+    pub fn inject_one_of_each_fault(&mut self, inject: Injector) {
+        let body_pos = self.last[0];
+        let mut bad_crc = body_pos.data().to_vec();
+        bad_crc[0] ^= 0x01;
+        inject(self.bus, StateBodyPos::ID, &bad_crc); // BAD_CRC
+        inject(self.bus, StateBodyPos::ID, &body_pos.data()[..6]); // BAD_LENGTH
+        inject(self.bus, StateBodyPos::ID, body_pos.data()); // COUNTER_REPEAT
+        let counter = (body_pos.data()[6] >> 4) % 15;
+        let mut jumped = [0u8; 8];
+        protect(StateBodyPos::SPEC, &mut jumped, (counter + 6) % 15);
+        inject(self.bus, StateBodyPos::ID, &jumped); // COUNTER_JUMP
+        let vel_counter = (self.last[1].data()[6] >> 4) % 15;
+        let mut out_of_range = StateBodyVel::new();
+        StateBodyVel::SPEC
+            .signal("BODY_HEAVE_RATE")
+            .unwrap()
+            .set_raw_unchecked(out_of_range.bytes_mut(), 4090);
+        protect(
+            StateBodyVel::SPEC,
+            out_of_range.bytes_mut(),
+            (vel_counter + 1) % 15,
+        );
+        inject(self.bus, StateBodyVel::ID, out_of_range.bytes()); // OUT_OF_RANGE
+        inject(self.bus, 0x7AB, &[0; 8]); // UNKNOWN_ID
+    }
+
+    /// Sends nothing for `span`; returns the heartbeat states heard meanwhile.
+    pub fn fall_silent(&mut self, span: Duration) -> Vec<SuspdState> {
+        self.heard.states.clear();
+        self.heard.listen(self.bus, span);
+        self.heard.states.clone()
+    }
+
+    /// The latest count of a fault kind (the DBC's FAULT_KIND value), 0 if never heard.
+    pub fn count(&self, kind: i64) -> f64 {
+        self.heard.counts.get(&kind).copied().unwrap_or(0.0)
+    }
+
+    /// Sends good sets again until the heartbeat says ACTIVE: the time that took and the
+    /// number of FAILSAFE heartbeats heard before it.
+    pub fn resume_until_active(&mut self) -> (Duration, usize) {
+        self.heard.states.clear();
+        let resumed = Instant::now();
+        while resumed.elapsed() < Duration::from_secs(10) {
+            self.send_sets(5);
+            if self.heard.states.last() == Some(&SuspdState::Active) {
+                let failsafe_beats = self
+                    .heard
+                    .states
+                    .iter()
+                    .take_while(|s| **s == SuspdState::Failsafe)
+                    .count();
+                return (resumed.elapsed(), failsafe_beats);
+            }
+        }
+        panic!("not active again within 10 s: {:?}", self.heard.states);
+    }
+}
+
+/// Every rejected frame is counted by its kind in SUSPD_FAULT_COUNTS.
+pub fn rejected_frames_are_counted_by_kind(bus: &mut dyn Transport, inject: Injector) {
+    let mut chassis = Chassis::until_active(bus);
+    chassis.inject_one_of_each_fault(inject);
+    // The counter frame goes round its eight kinds every 160 ms.
+    chassis.fall_silent(Duration::from_millis(300));
     for (kind, name) in [
         (0, "BAD_CRC"),
         (1, "BAD_LENGTH"),
@@ -146,42 +197,36 @@ pub fn run(chassis: &mut dyn Transport, inject: Injector) {
         (4, "OUT_OF_RANGE"),
         (6, "UNKNOWN_ID"),
     ] {
-        let n = heard.counts.get(&kind).copied().unwrap_or(0.0);
-        eprintln!("{name}: {n}");
-        assert!(n >= 1.0, "{name} counted: {:?}", heard.counts);
+        eprintln!("{name}: {}", chassis.count(kind));
+        assert!(chassis.count(kind) >= 1.0, "{name} not counted");
     }
-    assert_eq!(heard.counts.get(&0), Some(&1.0), "one bad CRC");
-    assert_eq!(heard.counts.get(&1), Some(&1.0), "one bad length");
-    assert!(
-        heard.counts.get(&5).copied().unwrap_or(0.0) >= 3.0,
-        "sensor timeouts counted: {:?}",
-        heard.counts
-    );
+    assert_eq!(chassis.count(0), 1.0, "one bad CRC");
+    assert_eq!(chassis.count(1), 1.0, "one bad length");
+}
 
-    // Good sets again (the stream's counters resynchronise first): failsafe holds for the
-    // recovery run of 25 cycles (50 ms), then active.
-    heard.states.clear();
-    let resumed = Instant::now();
-    let mut active_after = None;
-    while resumed.elapsed() < Duration::from_secs(5) && active_after.is_none() {
-        send_sets(chassis, &mut encoder, 5, &mut heard);
-        if heard.states.last() == Some(&SuspdState::Active) {
-            active_after = Some(resumed.elapsed());
-        }
-    }
-    let active_after = active_after.expect("back to active");
-    let failsafe_beats = heard
-        .states
-        .iter()
-        .take_while(|s| **s == SuspdState::Failsafe)
-        .count();
-    eprintln!(
-        "after resuming: {failsafe_beats} failsafe heartbeats, then {:?}; active after {active_after:?}",
-        heard.states.get(failsafe_beats)
-    );
-    assert_eq!(heard.states.first(), Some(&SuspdState::Failsafe));
+/// No valid set for 3 cycles: failsafe, and the sensor timeouts are counted.
+pub fn silence_means_failsafe(bus: &mut dyn Transport) {
+    let mut chassis = Chassis::until_active(bus);
+    let states = chassis.fall_silent(Duration::from_millis(300));
+    assert_eq!(states.last(), Some(&SuspdState::Failsafe), "{states:?}");
     assert!(
-        active_after >= Duration::from_millis(50),
-        "active again after {active_after:?}, before the 25-cycle run"
+        chassis.count(5) >= 3.0,
+        "sensor timeouts counted: {}",
+        chassis.count(5)
+    );
+}
+
+/// After failsafe, good sets bring suspd back to active only after the recovery run of 25
+/// good cycles (50 ms at 500 Hz).
+pub fn active_again_only_after_a_run_of_good_cycles(bus: &mut dyn Transport) {
+    let mut chassis = Chassis::until_active(bus);
+    let states = chassis.fall_silent(Duration::from_millis(200));
+    assert_eq!(states.last(), Some(&SuspdState::Failsafe), "{states:?}");
+    let (after, failsafe_beats) = chassis.resume_until_active();
+    eprintln!("after resuming: {failsafe_beats} failsafe heartbeats, active after {after:?}");
+    assert!(failsafe_beats >= 1, "failsafe held at first");
+    assert!(
+        after >= Duration::from_millis(50),
+        "active again after {after:?}, before the 25-cycle run"
     );
 }

@@ -30,6 +30,10 @@ pub struct DaemonSection {
     pub control_rate_hz: f64,
     /// `fixed-rate` or `frame-triggered`.
     pub pacing: Pacing,
+    /// Fixed rate: how long after its STATE set arrives a cycle runs, as a share of the
+    /// period. Longer tolerates more arrival jitter (a set that misses its cycle is a stale
+    /// cycle); shorter answers sooner.
+    pub sensor_wait: f64,
     /// Cycles without a complete valid STATE set before failsafe.
     pub sensor_timeout_cycles: u32,
     /// Consecutive good cycles before leaving failsafe.
@@ -49,6 +53,7 @@ impl Default for DaemonSection {
             controller: "anfsmc".into(),
             control_rate_hz: 500.0,
             pacing: Pacing::FixedRate,
+            sensor_wait: 0.075,
             sensor_timeout_cycles: 3,
             recovery_cycles: 25,
             status_period_ms: 20.0,
@@ -211,6 +216,13 @@ impl Config {
                 "must lie in (0, 10000] Hz",
             ));
         }
+        if !(d.sensor_wait.is_finite() && d.sensor_wait > 0.0 && d.sensor_wait < 0.9) {
+            return Err(invalid(
+                "daemon.sensor_wait",
+                d.sensor_wait,
+                "must lie in (0, 0.9): a share of the control period",
+            ));
+        }
         if d.sensor_timeout_cycles == 0 {
             return Err(invalid(
                 "daemon.sensor_timeout_cycles",
@@ -250,5 +262,30 @@ impl Config {
             .validate()
             .map_err(|(key, v)| invalid(&format!("vehicle.{key}"), v, "out of range"))?;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn validated(text: &str) -> Result<(), String> {
+        Config::from_toml(text, "test.toml")
+            .and_then(|c| c.validate())
+            .map_err(|e| e.to_string())
+    }
+
+    #[test]
+    fn the_defaults_are_valid() {
+        assert_eq!(validated(""), Ok(()));
+    }
+
+    #[test]
+    fn a_sensor_wait_outside_the_period_names_the_key() {
+        for bad in ["0.0", "0.95", "-0.1", "nan"] {
+            let error = validated(&format!("[daemon]\nsensor_wait = {bad}\n")).unwrap_err();
+            assert!(error.contains("daemon.sensor_wait"), "{bad}: {error}");
+        }
+        assert_eq!(validated("[daemon]\nsensor_wait = 0.3\n"), Ok(()));
     }
 }

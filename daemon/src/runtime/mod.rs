@@ -232,7 +232,8 @@ pub fn run(
     // The fixed-rate schedule follows the STATE sets' phase, so a cycle runs just after
     // each set arrives instead of up to a period later.
     let period_ns = period_ns_of(rate);
-    let mut phase = PhaseLock::new(period_ns, 150_000u64.min(period_ns / 4), 25);
+    let sensor_wait_ns = (period_ns as f64 * config.daemon.sensor_wait) as u64;
+    let mut phase = PhaseLock::new(period_ns, sensor_wait_ns, 25);
     let mut last_state = core.state();
     let mut deadline = clock::monotonic_ns() + period_ns;
     let handle =

@@ -74,51 +74,57 @@ fn the_rate_limit_caps_each_step() {
 }
 
 #[test]
-fn the_watchdog_trips_after_its_timeout_and_the_force_decays() {
-    let params = CarParams::default();
-    let mut act = Actuators::new(&params);
-    let command = ActuatorCommand {
-        mode: CornerMode::Force,
-        corners: [2000.0; 4],
-        seat: 500.0,
-    };
-    let mut t = 0.0;
-    for k in 0..100 {
-        t = k as f64 * DT;
-        act.command(command, t);
-        act.advance(t + DT, DT);
-    }
-    let last_command = t;
-    let held = act.forces()[0];
-    let mut tripped_at = None;
-    let mut below_one_percent_at = None;
-    for k in 1..=100 {
-        let now = last_command + k as f64 * DT;
-        let (_, tripped) = act.advance(now, DT);
-        if tripped {
-            tripped_at = Some(now);
+fn the_watchdog_trips_after_its_timeout_and_every_force_decays_within_25_ms() {
+    // Up to the force limits: a tripped actuator's decay is its own lag, not rate limited.
+    for (corner, seat) in [
+        (500.0, 100.0),
+        (2000.0, 500.0),
+        (4000.0, 1000.0),
+        (-4000.0, -1000.0),
+    ] {
+        let params = CarParams::default();
+        let mut act = Actuators::new(&params);
+        let command = ActuatorCommand {
+            mode: CornerMode::Force,
+            corners: [corner; 4],
+            seat,
+        };
+        let mut t = 0.0;
+        for k in 0..100 {
+            t = k as f64 * DT;
+            act.command(command, t);
+            act.advance(t + DT, DT);
         }
-        if tripped_at.is_some()
-            && below_one_percent_at.is_none()
-            && act.forces()[0].abs() < 0.01 * held
-        {
-            below_one_percent_at = Some(now);
+        let last_command = t;
+        let held = act.forces();
+        let mut tripped_at = None;
+        let mut below_one_percent_at = None;
+        for k in 1..=100 {
+            let now = last_command + k as f64 * DT;
+            let (_, tripped) = act.advance(now, DT);
+            if tripped {
+                tripped_at = Some(now);
+            }
+            let all_below = (0..5).all(|i| act.forces()[i].abs() < 0.01 * held[i].abs());
+            if tripped_at.is_some() && below_one_percent_at.is_none() && all_below {
+                below_one_percent_at = Some(now);
+            }
         }
+        let tripped_at = tripped_at.expect("the watchdog trips");
+        let trip_delay = tripped_at - last_command;
+        let decay = below_one_percent_at.expect("the force decays") - tripped_at;
+        eprintln!(
+            "{corner} N: tripped {:.1} ms after the last command; below 1 % {:.1} ms later",
+            1e3 * trip_delay,
+            1e3 * decay
+        );
+        assert!((trip_delay - 0.020).abs() < 1e-9, "trips at the timeout");
+        assert!(decay <= 0.025 + 1e-9, "{corner} N: {decay} s");
+        assert_eq!(act.watchdog(), Watchdog::Tripped);
+        // A new command revives it.
+        act.command(command, last_command + 0.2);
+        assert_eq!(act.watchdog(), Watchdog::Ok);
     }
-    let tripped_at = tripped_at.expect("the watchdog trips");
-    let trip_delay = tripped_at - last_command;
-    let decay = below_one_percent_at.expect("the force decays") - tripped_at;
-    eprintln!(
-        "tripped {:.1} ms after the last command; below 1 % {:.1} ms later",
-        1e3 * trip_delay,
-        1e3 * decay
-    );
-    assert!((trip_delay - 0.020).abs() < 1e-9, "trips at the timeout");
-    assert!(decay <= 0.025);
-    assert_eq!(act.watchdog(), Watchdog::Tripped);
-    // A new command revives it.
-    act.command(command, last_command + 0.2);
-    assert_eq!(act.watchdog(), Watchdog::Ok);
 }
 
 #[test]

@@ -75,7 +75,7 @@ fn the_rate_limit_caps_each_step() {
 
 #[test]
 fn the_watchdog_trips_after_its_timeout_and_every_force_decays_within_25_ms() {
-    // Up to the force limits: a tripped actuator's decay is its own lag, not rate limited.
+    // From small forces up to the limits, where the rate limit shapes the decay's first steps.
     for (corner, seat) in [
         (500.0, 100.0),
         (2000.0, 500.0),

@@ -158,7 +158,6 @@ impl Actuators {
             self.force[i] = stepped.clamp(-limits[i], limits[i]);
         }
         let (lo, hi) = self.damping_range;
-        let semi_active = live && self.command.mode == CornerMode::Damping;
         for i in 0..4 {
             let target = match damping_target {
                 Some(c) => c[i].clamp(lo, hi),
@@ -166,16 +165,19 @@ impl Actuators {
             };
             self.damping[i] = lag(self.damping[i], target, self.damping_tau, dt);
         }
+        (self.devices(), tripped_now)
+    }
+
+    /// What the devices apply now, without advancing them.
+    pub fn devices(&self) -> DeviceForces {
+        let semi_active = self.command.mode == CornerMode::Damping;
         let variable_damping = (semi_active
-            || self.watchdog == Watchdog::Tripped && self.command.mode == CornerMode::Damping)
-            .then_some(self.damping);
-        (
-            DeviceForces {
-                corner_force: [self.force[0], self.force[1], self.force[2], self.force[3]],
-                variable_damping,
-                seat_force: self.force[4],
-            },
-            tripped_now,
-        )
+            && matches!(self.watchdog, Watchdog::Ok | Watchdog::Tripped))
+        .then_some(self.damping);
+        DeviceForces {
+            corner_force: [self.force[0], self.force[1], self.force[2], self.force[3]],
+            variable_damping,
+            seat_force: self.force[4],
+        }
     }
 }

@@ -69,7 +69,7 @@ pub fn arm(
         if start.elapsed() > timeout {
             return Err(ArmError::Timeout(timeout));
         }
-        for f in node.state_frames() {
+        for f in node.measurement_frames() {
             bus.send(&f)?;
             log(&f);
         }

@@ -1,17 +1,20 @@
-//! The plant's side of the wire: its state as STATE frames, and COMMAND frames in.
+//! The plant's side of the wire: its state as STATE frames or its sensors as SENSOR frames,
+//! and COMMAND frames in.
 //!
-//! The four STATE frames of one step share one COUNTER value (each message has its own E2E
-//! sender, all sent once per step). Values beyond a signal's range saturate at it and are
+//! The four frames of one group and step share one COUNTER value (each message has its own
+//! E2E sender, all sent once per step). Values beyond a signal's range saturate at it and are
 //! counted.
 
 use canbus::{CanFrame, CanId};
 use suspension_dbc::e2e::{E2eConfig, E2eReceiver, E2eSender};
 use suspension_dbc::{
-    CmdMode, Message, MessageSpec, StateBodyPos, StateBodyVel, StateWheelPos, StateWheelVel,
+    CmdMode, Message, MessageSpec, SensorBodyMotion, SensorHubAccel, SensorRideHeight, SensorSeat,
+    StateBodyPos, StateBodyVel, StateWheelPos, StateWheelVel,
 };
 
 use crate::actuator::{ActuatorCommand, CornerMode};
 use crate::model::{State, DOF, HEAVE, PITCH, ROLL, SEAT};
+use crate::sensors::Sensed;
 
 /// STATE frames from the plant state.
 #[derive(Debug, Clone, Default)]
@@ -32,25 +35,7 @@ impl StateEncoder {
     }
 
     fn fill(&mut self, spec: &'static MessageSpec, values: [f64; 4], index: usize) -> CanFrame {
-        let mut payload = [0u8; 8];
-        let signals = spec
-            .signals
-            .iter()
-            .filter(|s| s.name != "COUNTER" && s.name != "CHECKSUM");
-        for (signal, v) in signals.zip(values) {
-            let clipped = if v.is_finite() {
-                v.clamp(signal.min, signal.max)
-            } else {
-                0.0
-            };
-            if clipped != v {
-                self.saturated += 1;
-            }
-            // Clipped into range, no multiplexor: cannot fail.
-            let _ = signal.set(&mut payload, spec, clipped);
-        }
-        self.senders[index].protect(spec, &mut payload);
-        CanFrame::from_payload(CanId::Standard(spec.id), payload)
+        fill(spec, &values, &mut self.senders[index], &mut self.saturated)
     }
 
     /// The four STATE frames of one step.
@@ -73,6 +58,71 @@ impl StateEncoder {
                 [w(DOF), w(DOF + 1), w(DOF + 2), w(DOF + 3)],
                 3,
             ),
+        ]
+    }
+}
+
+/// One frame of a measurement group: `values` in the message's signal order (COUNTER and
+/// CHECKSUM aside), each clipped to its range (`saturated` counts those that were).
+fn fill(
+    spec: &'static MessageSpec,
+    values: &[f64],
+    sender: &mut E2eSender,
+    saturated: &mut u64,
+) -> CanFrame {
+    let mut payload = [0u8; 8];
+    let signals = spec
+        .signals
+        .iter()
+        .filter(|s| s.name != "COUNTER" && s.name != "CHECKSUM");
+    for (signal, &v) in signals.zip(values) {
+        let clipped = if v.is_finite() {
+            v.clamp(signal.min, signal.max)
+        } else {
+            0.0
+        };
+        if clipped != v {
+            *saturated += 1;
+        }
+        // Clipped into range, no multiplexor: cannot fail.
+        let _ = signal.set(&mut payload, spec, clipped);
+    }
+    sender.protect(spec, &mut payload);
+    CanFrame::from_payload(CanId::Standard(spec.id), payload)
+}
+
+/// SENSOR frames from a sample of the chassis sensors.
+#[derive(Debug, Clone, Default)]
+pub struct SensorEncoder {
+    senders: [E2eSender; 4],
+    saturated: u64,
+}
+
+impl SensorEncoder {
+    /// Counters from 0.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Signal values clipped to their range so far.
+    pub fn saturated(&self) -> u64 {
+        self.saturated
+    }
+
+    /// The four SENSOR frames of one step.
+    pub fn encode(&mut self, s: &Sensed) -> [CanFrame; 4] {
+        let [a, b, c, d] = &mut self.senders;
+        let n = &mut self.saturated;
+        [
+            fill(SensorRideHeight::SPEC, &s.deflection, a, n),
+            fill(SensorHubAccel::SPEC, &s.hub_accel, b, n),
+            fill(
+                SensorBodyMotion::SPEC,
+                &[s.body_accel, s.pitch_rate, s.roll_rate, s.seat_accel],
+                c,
+                n,
+            ),
+            fill(SensorSeat::SPEC, &[s.seat_deflection], d, n),
         ]
     }
 }

@@ -17,6 +17,7 @@ pub mod node;
 pub mod params;
 pub mod road;
 pub mod runtime;
+pub mod sensors;
 pub mod sim;
 mod statics;
 pub mod wk;

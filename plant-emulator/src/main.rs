@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::{Context, Result};
-use clap::{Parser, Subcommand};
+use clap::{Parser, Subcommand, ValueEnum};
 use plant_emulator::modes::modes;
 use plant_emulator::road::{Drive, RoadSpec};
 use plant_emulator::{Car, CarParams};
@@ -101,6 +101,11 @@ enum Command {
         /// controller's heartbeat has been steadily ACTIVE, waiting at most SECONDS.
         #[arg(long, value_name = "SECONDS", conflicts_with = "lockstep")]
         arm_timeout: Option<f64>,
+        /// Measurement frames to publish: `state` (the full state, what suspd reads) or
+        /// `sensor` (ride heights, hub accelerations, body IMU, seat sensors, for a
+        /// controller with its own state observer).
+        #[arg(long, value_enum, default_value_t = MeasurementsArg::State)]
+        measurements: MeasurementsArg,
         /// Directory for metrics.json, emulator.json, can.log (candump -L) and states.csv.
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
@@ -109,6 +114,13 @@ enum Command {
     },
     /// Print the built-in car parameter file.
     Params,
+}
+
+/// `--measurements`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum MeasurementsArg {
+    State,
+    Sensor,
 }
 
 fn print_modes(car: &Car, json: bool) -> Result<()> {
@@ -176,6 +188,7 @@ fn try_main() -> Result<()> {
             rate,
             lockstep,
             arm_timeout,
+            measurements,
             out,
             car,
         } => {
@@ -201,7 +214,11 @@ fn try_main() -> Result<()> {
                 steps_per_cycle,
                 lockstep,
                 Default::default(),
-            );
+            )
+            .with_measurements(match measurements {
+                MeasurementsArg::State => plant_emulator::node::Measurements::State,
+                MeasurementsArg::Sensor => plant_emulator::node::Measurements::Sensor,
+            });
             let cycles = (duration * rate).round() as u64;
             let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
             signal_hook::flag::register(

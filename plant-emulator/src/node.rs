@@ -1,5 +1,5 @@
-//! The plant as a bus node, free of threads, clocks and sockets: it publishes its STATE
-//! frames for the current step, takes COMMAND frames through the E2E checks into the
+//! The plant as a bus node, free of threads, clocks and sockets: it publishes its STATE (or
+//! SENSOR) frames for the current step, takes COMMAND frames through the E2E checks into the
 //! suspension devices, advances one control cycle of plant steps, and reports its status.
 //! The `plant-emulator run` runtime and the in-process lockstep loop both drive this.
 
@@ -8,7 +8,7 @@ use suspension_dbc::e2e::{E2eConfig, E2eSender};
 use suspension_dbc::{ActuatorWatchdog, EmuMode, EmuRunState, EmuStatus, SensorGroup};
 
 use crate::actuator::Watchdog;
-use crate::frames::{CommandDecoder, CommandVerdict, StateEncoder};
+use crate::frames::{CommandDecoder, CommandVerdict, SensorEncoder, StateEncoder};
 use crate::metrics::Metrics;
 use crate::sim::Simulation;
 
@@ -19,11 +19,23 @@ pub struct CycleReport {
     pub watchdog_tripped_at: Option<f64>,
 }
 
+/// Which measurement frames the node publishes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Measurements {
+    /// The STATE group: the full 16-element state (what suspd's laws read).
+    #[default]
+    State,
+    /// The SENSOR group: ride heights, hub accelerations, body IMU, seat sensors.
+    Sensor,
+}
+
 /// The plant on a bus.
 #[derive(Debug)]
 pub struct PlantNode {
     sim: Simulation,
     states: StateEncoder,
+    sensors: SensorEncoder,
+    measurements: Measurements,
     commands: CommandDecoder,
     status_e2e: E2eSender,
     steps_per_cycle: u64,
@@ -37,6 +49,8 @@ impl PlantNode {
         PlantNode {
             sim,
             states: StateEncoder::new(),
+            sensors: SensorEncoder::new(),
+            measurements: Measurements::State,
             commands: CommandDecoder::new(e2e),
             status_e2e: E2eSender::new(),
             steps_per_cycle: steps_per_cycle.max(1),
@@ -63,6 +77,20 @@ impl PlantNode {
     /// The STATE frames of the current step.
     pub fn state_frames(&mut self) -> [CanFrame; 4] {
         self.states.encode(self.sim.state())
+    }
+
+    /// Publish the SENSOR group instead of STATE (or back).
+    pub fn with_measurements(mut self, measurements: Measurements) -> Self {
+        self.measurements = measurements;
+        self
+    }
+
+    /// The measurement frames of the current step: STATE or SENSOR, as configured.
+    pub fn measurement_frames(&mut self) -> [CanFrame; 4] {
+        match self.measurements {
+            Measurements::State => self.state_frames(),
+            Measurements::Sensor => self.sensors.encode(&crate::sensors::sense(&self.sim)),
+        }
     }
 
     /// A received frame: a complete valid command is applied at once.
@@ -112,7 +140,10 @@ impl PlantNode {
         } else {
             EmuMode::Realtime
         });
-        status.set_sensor_group_value(SensorGroup::State);
+        status.set_sensor_group_value(match self.measurements {
+            Measurements::State => SensorGroup::State,
+            Measurements::Sensor => SensorGroup::Sensor,
+        });
         status.set_emu_run_state_value(if finished {
             EmuRunState::Finished
         } else {

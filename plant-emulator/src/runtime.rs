@@ -238,7 +238,7 @@ pub fn run(
             // Each set goes out on its cycle's wall-clock time.
             sleep_until(start + period.mul_f64(cycle as f64));
         }
-        let mut frames: Vec<CanFrame> = node.state_frames().to_vec();
+        let mut frames: Vec<CanFrame> = node.measurement_frames().to_vec();
         if cycle % 10 == 0 {
             frames.push(node.status_frame(false));
         }
@@ -260,7 +260,7 @@ pub fn run(
                     if waited.elapsed() > config.command_timeout {
                         if cycle == 0 && resends < 50 {
                             // The controller may not have been listening yet: offer the set again.
-                            for f in node.state_frames() {
+                            for f in node.measurement_frames() {
                                 bus.send(&f)?;
                                 log.line(&f);
                             }

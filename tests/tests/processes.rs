@@ -353,3 +353,45 @@ fn failsafe_returns_to_active_only_after_a_run_of_good_cycles() {
         sensor_faults::active_again_only_after_a_run_of_good_cycles(chassis)
     });
 }
+
+#[test]
+fn an_emulator_publishing_the_sensor_group_gets_a_clear_warning_not_control() {
+    let _serial = serial();
+    let bins = sibling_binaries().unwrap();
+    let (daemon_bus, emulator_bus, _) = choose_bus(Some("udp")).unwrap();
+    let mut daemon = Command::new(bins.join("suspd"))
+        .args(["--bus", &daemon_bus])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut ready = String::new();
+    std::io::BufRead::read_line(
+        &mut std::io::BufReader::new(daemon.stdout.take().unwrap()),
+        &mut ready,
+    )
+    .unwrap();
+    assert_eq!(ready.trim(), "ready");
+    let emulator = Command::new(bins.join("plant-emulator"))
+        .args(["run", "--bus", &emulator_bus, "--measurements", "sensor"])
+        .args(["--road", "step:0.05:0.1", "--duration", "0.5"])
+        .output()
+        .unwrap();
+    assert!(emulator.status.success());
+    let summary: serde_json::Value = serde_json::from_slice(&emulator.stdout).unwrap();
+    // suspd never took control: it waited for STATE sets and commanded zero force.
+    assert_eq!(summary["metrics"]["force_peak"], 0.0, "{summary}");
+    unsafe { libc::kill(daemon.id() as libc::pid_t, libc::SIGTERM) };
+    let out = daemon.wait_with_output().unwrap();
+    assert!(out.status.success());
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        log.contains("SENSOR-group frames on the bus: this suspd reads the STATE group"),
+        "{log}"
+    );
+    assert_eq!(
+        log.matches("SENSOR-group frames").count(),
+        1,
+        "warned once: {log}"
+    );
+}

@@ -110,6 +110,8 @@ enum Telemetry {
     State(DaemonState, u64),
     Overrun(u64),
     BusError(String),
+    /// SENSOR-group frames are on the bus; this daemon reads the STATE group.
+    SensorGroupSeen(u16),
 }
 
 fn receive_loop(
@@ -120,10 +122,16 @@ fn receive_loop(
     telemetry: Sender<Telemetry>,
 ) {
     let mut last_error = String::new();
+    let mut sensor_group_seen = false;
     while !stop.load(Ordering::Relaxed) {
         match rx.recv_timeout(Duration::from_millis(50)) {
             Ok(Some(r)) => {
                 if let Some(frame) = r.frame() {
+                    let id = frame.id().raw() as u16;
+                    if !sensor_group_seen && is_sensor_group(id) {
+                        sensor_group_seen = true;
+                        let _ = telemetry.try_send(Telemetry::SensorGroupSeen(id));
+                    }
                     let stamped = Stamped {
                         frame: *frame,
                         stamp: r.kernel_timestamp.unwrap_or_else(SystemTime::now),
@@ -155,8 +163,16 @@ fn telemetry_loop(events: Receiver<Telemetry>) {
                 tracing::warn!(total, "control cycle overran its deadline")
             }
             Telemetry::BusError(e) => tracing::error!(error = %e, "bus receive"),
+            Telemetry::SensorGroupSeen(id) => tracing::warn!(
+                id = format!("{id:#05x}"),
+                "SENSOR-group frames on the bus: this suspd reads the STATE group (start the emulator with --measurements state)"
+            ),
         }
     }
+}
+
+fn is_sensor_group(id: u16) -> bool {
+    suspension_dbc::message_by_id(id).is_some_and(|m| m.group == suspension_dbc::FrameGroup::Sensor)
 }
 
 fn period_ns_of(rate_hz: f64) -> u64 {

@@ -127,6 +127,49 @@ fn write_csv_row(out: &mut impl Write, sim: &crate::sim::Simulation) {
     );
 }
 
+/// Real time: waits, the car at rest, until the controller is steadily in control
+/// ([`crate::arming`]); a scratch car on a flat road runs the step and CSV code meanwhile.
+fn arm_before_the_road(
+    bus: &mut dyn canbus::Transport,
+    node: &mut PlantNode,
+    period: Duration,
+    timeout_s: f64,
+    log: &mut CanLog,
+) -> anyhow::Result<Armed> {
+    anyhow::ensure!(
+        timeout_s.is_finite() && timeout_s > 0.0,
+        "--arm-timeout {timeout_s} must be a positive number of seconds"
+    );
+    lock_memory();
+    let steps = node.steps_per_cycle();
+    let mut scratch =
+        crate::sim::Simulation::new(node.sim().car().clone(), Box::new(crate::arming::Flat));
+    let mut row = Vec::new();
+    let mut warm_up = || {
+        scratch.command(ActuatorCommand::ZERO_FORCE);
+        for _ in 0..steps {
+            scratch.step();
+        }
+        row.clear();
+        write_csv_row(&mut row, &scratch);
+        std::hint::black_box(&row);
+    };
+    let timeout = Duration::from_secs_f64(timeout_s);
+    let armed = arm(
+        bus,
+        node,
+        period,
+        timeout,
+        &mut |f| log.line(f),
+        &mut warm_up,
+    )?;
+    eprintln!(
+        "plant-emulator: armed after {:.3} s (controller failsafe entries so far: {})",
+        armed.waited_s, armed.controller_failsafe_entries
+    );
+    Ok(armed)
+}
+
 /// Locks every page in memory, so no page fault (of code run for the first time, or of a
 /// binary on a network file system) stalls the real-time loop; a warning when not allowed.
 fn lock_memory() {
@@ -182,44 +225,14 @@ pub fn run(
         None => (CanLog { out: None, iface }, None),
     };
     let period = Duration::from_secs_f64(1.0 / config.control_rate_hz);
-    let node_steps = node.steps_per_cycle();
     let armed = match config.arm_timeout {
-        Some(seconds) if !config.lockstep => {
-            anyhow::ensure!(
-                seconds.is_finite() && seconds > 0.0,
-                "--arm-timeout {seconds} must be a positive number of seconds"
-            );
-            let timeout = Duration::from_secs_f64(seconds);
-            lock_memory();
-            // A scratch car on a flat road runs the real step and CSV code while arming.
-            let mut scratch = crate::sim::Simulation::new(
-                node.sim().car().clone(),
-                Box::new(crate::arming::Flat),
-            );
-            let mut row = Vec::new();
-            let mut warm_up = || {
-                scratch.command(ActuatorCommand::ZERO_FORCE);
-                for _ in 0..node_steps {
-                    scratch.step();
-                }
-                row.clear();
-                write_csv_row(&mut row, &scratch);
-                std::hint::black_box(&row);
-            };
-            let armed = arm(
-                bus.as_mut(),
-                &mut node,
-                period,
-                timeout,
-                &mut |f| log.line(f),
-                &mut warm_up,
-            )?;
-            eprintln!(
-                "plant-emulator: armed after {:.3} s (controller failsafe entries so far: {})",
-                armed.waited_s, armed.controller_failsafe_entries
-            );
-            Some(armed)
-        }
+        Some(seconds) if !config.lockstep => Some(arm_before_the_road(
+            bus.as_mut(),
+            &mut node,
+            period,
+            seconds,
+            &mut log,
+        )?),
         _ => None,
     };
     let start = Instant::now();

@@ -106,14 +106,16 @@ pub fn sibling_binaries() -> Result<PathBuf> {
     Ok(dir)
 }
 
-fn kill_term(child: &Child) {
+/// Sends SIGTERM to a child process.
+pub fn kill_term(child: &Child) {
     // SAFETY: signalling a child we started, by its pid.
     unsafe {
         libc::kill(child.id() as libc::pid_t, libc::SIGTERM);
     }
 }
 
-fn wait_with_limit(child: &mut Child, limit: Duration) -> Result<std::process::ExitStatus> {
+/// Waits for a child to exit, killing it and failing after `limit`.
+pub fn wait_with_limit(child: &mut Child, limit: Duration) -> Result<std::process::ExitStatus> {
     let start = Instant::now();
     loop {
         if let Some(status) = child.try_wait()? {

@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 
 use canbus::{Transport, UdpConfig, UdpTransport};
 use hil::compare::Bench;
-use hil::hil_run::{choose_bus, run, sibling_binaries, HilRun};
+use hil::hil_run::{choose_bus, kill_term, run, sibling_binaries, HilRun};
 use plant_emulator::road::RoadSpec;
 use suspd::laws::LawName;
 use suspension_dbc::{CmdMode, Message};
@@ -137,7 +137,7 @@ fn sigterm_sends_a_zero_force_command_and_exits_within_100_ms() {
         while chassis.recv_timeout(Duration::ZERO).unwrap().is_some() {}
     }
     let signalled = Instant::now();
-    unsafe { libc::kill(daemon.id() as libc::pid_t, libc::SIGTERM) };
+    kill_term(&daemon);
     let mut last_corner_forces = None;
     let status = loop {
         while let Some(r) = chassis.recv_timeout(Duration::from_millis(1)).unwrap() {
@@ -278,7 +278,7 @@ fn sigkill_trips_the_emulators_watchdog_and_a_restarted_suspd_takes_control_agai
     std::thread::sleep(Duration::from_millis(300));
     let mut restarted = start_daemon();
     let out = emulator.wait_with_output().unwrap();
-    unsafe { libc::kill(restarted.id() as libc::pid_t, libc::SIGTERM) };
+    kill_term(&restarted);
     assert!(restarted.wait().unwrap().success());
     let log = String::from_utf8_lossy(&out.stderr);
     eprint!("{log}");
@@ -328,7 +328,7 @@ fn with_suspd_over_udp(scenario: impl FnOnce(&mut UdpTransport)) {
     let mut chassis = UdpTransport::open(UdpConfig::new(peer.local, peer.peer)).unwrap();
     let mut daemon = start_suspd(&daemon_bus, "anfsmc");
     scenario(&mut chassis);
-    unsafe { libc::kill(daemon.id() as libc::pid_t, libc::SIGTERM) };
+    kill_term(&daemon);
     assert!(daemon.wait().unwrap().success());
 }
 
@@ -359,19 +359,7 @@ fn an_emulator_publishing_the_sensor_group_gets_a_clear_warning_not_control() {
     let _serial = serial();
     let bins = sibling_binaries().unwrap();
     let (daemon_bus, emulator_bus, _) = choose_bus(Some("udp")).unwrap();
-    let mut daemon = Command::new(bins.join("suspd"))
-        .args(["--bus", &daemon_bus])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut ready = String::new();
-    std::io::BufRead::read_line(
-        &mut std::io::BufReader::new(daemon.stdout.take().unwrap()),
-        &mut ready,
-    )
-    .unwrap();
-    assert_eq!(ready.trim(), "ready");
+    let daemon = sensor_faults::start_suspd_logging_to(&daemon_bus, "anfsmc", Stdio::piped());
     let emulator = Command::new(bins.join("plant-emulator"))
         .args(["run", "--bus", &emulator_bus, "--measurements", "sensor"])
         .args(["--road", "step:0.05:0.1", "--duration", "0.5"])
@@ -381,7 +369,7 @@ fn an_emulator_publishing_the_sensor_group_gets_a_clear_warning_not_control() {
     let summary: serde_json::Value = serde_json::from_slice(&emulator.stdout).unwrap();
     // suspd never took control: it waited for STATE sets and commanded zero force.
     assert_eq!(summary["metrics"]["force_peak"], 0.0, "{summary}");
-    unsafe { libc::kill(daemon.id() as libc::pid_t, libc::SIGTERM) };
+    kill_term(&daemon);
     let out = daemon.wait_with_output().unwrap();
     assert!(out.status.success());
     let log = String::from_utf8_lossy(&out.stderr);

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use canbus::SocketCanTransport;
 use hil::compare::Bench;
-use hil::hil_run::{choose_bus, run, sibling_binaries, HilRun};
+use hil::hil_run::{choose_bus, kill_term, run, sibling_binaries, wait_with_limit, HilRun};
 use plant_emulator::road::RoadSpec;
 use suspd::laws::LawName;
 
@@ -118,7 +118,7 @@ fn with_suspd_on_vcan0(scenario: impl FnOnce(&mut SocketCanTransport)) {
     let mut chassis = SocketCanTransport::open("vcan0").unwrap();
     let mut daemon = sensor_faults::start_suspd("vcan0", "anfsmc");
     scenario(&mut chassis);
-    unsafe { libc::kill(daemon.id() as libc::pid_t, libc::SIGTERM) };
+    kill_term(&daemon);
     assert!(daemon.wait().unwrap().success());
 }
 
@@ -154,18 +154,8 @@ fn failsafe_on_vcan0_returns_to_active_only_after_a_run_of_good_cycles() {
 
 /// A child process that ends itself, within 60 s.
 fn finish(mut child: std::process::Child, name: &str) {
-    let until = std::time::Instant::now() + std::time::Duration::from_secs(60);
-    loop {
-        if let Some(status) = child.try_wait().unwrap() {
-            assert!(status.success(), "{name} ended with {status}");
-            return;
-        }
-        if std::time::Instant::now() > until {
-            let _ = child.kill();
-            panic!("{name} did not end within 60 s");
-        }
-        std::thread::sleep(std::time::Duration::from_millis(50));
-    }
+    let status = wait_with_limit(&mut child, std::time::Duration::from_secs(60)).unwrap();
+    assert!(status.success(), "{name} ended with {status}");
 }
 
 /// A child process stopped with SIGINT, as a user would with Ctrl-C.

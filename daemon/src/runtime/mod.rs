@@ -123,12 +123,17 @@ fn receive_loop(
 ) {
     let mut last_error = String::new();
     let mut sensor_group_seen = false;
+    let sensor_ids: Vec<u16> = suspension_dbc::MESSAGES
+        .iter()
+        .filter(|m| m.group == suspension_dbc::FrameGroup::Sensor)
+        .map(|m| m.id)
+        .collect();
     while !stop.load(Ordering::Relaxed) {
         match rx.recv_timeout(Duration::from_millis(50)) {
             Ok(Some(r)) => {
                 if let Some(frame) = r.frame() {
                     let id = frame.id().raw() as u16;
-                    if !sensor_group_seen && is_sensor_group(id) {
+                    if !sensor_group_seen && sensor_ids.contains(&id) {
                         sensor_group_seen = true;
                         let _ = telemetry.try_send(Telemetry::SensorGroupSeen(id));
                     }
@@ -169,10 +174,6 @@ fn telemetry_loop(events: Receiver<Telemetry>) {
             ),
         }
     }
-}
-
-fn is_sensor_group(id: u16) -> bool {
-    suspension_dbc::message_by_id(id).is_some_and(|m| m.group == suspension_dbc::FrameGroup::Sensor)
 }
 
 fn period_ns_of(rate_hz: f64) -> u64 {

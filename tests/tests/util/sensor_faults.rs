@@ -13,10 +13,15 @@ use suspension_dbc::{Message, StateBodyPos, StateBodyVel, SuspdState};
 
 /// Starts suspd on a bus and waits for its "ready" line.
 pub fn start_suspd(bus: &str, law: &str) -> Child {
+    start_suspd_logging_to(bus, law, Stdio::null())
+}
+
+/// The same, with suspd's log (stderr) going to `log`.
+pub fn start_suspd_logging_to(bus: &str, law: &str, log: Stdio) -> Child {
     let mut daemon = Command::new(sibling_binaries().unwrap().join("suspd"))
         .args(["--bus", bus, "--controller", law])
         .stdout(Stdio::piped())
-        .stderr(Stdio::null())
+        .stderr(log)
         .spawn()
         .unwrap();
     let mut ready = String::new();

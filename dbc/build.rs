@@ -1,4 +1,5 @@
-//! Generates the typed codec from `suspension.dbc` into `OUT_DIR/codec.rs`.
+//! Generates the typed codec from `suspension.dbc` (or the file `SUSPENSION_DBC` names)
+//! into `OUT_DIR/codec.rs`.
 
 #[path = "codegen.rs"]
 mod codegen;
@@ -9,7 +10,13 @@ fn main() {
     let manifest = PathBuf::from(
         std::env::var_os("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR"),
     );
-    let dbc_path = manifest.join("suspension.dbc");
+    // A variant database (a vehicle with its own ids or layout) replaces the shipped one
+    // when SUSPENSION_DBC names it; the code built on the codec then follows it or fails.
+    println!("cargo::rerun-if-env-changed=SUSPENSION_DBC");
+    let dbc_path = match std::env::var_os("SUSPENSION_DBC") {
+        Some(path) if !path.is_empty() => PathBuf::from(path),
+        _ => manifest.join("suspension.dbc"),
+    };
     println!("cargo::rerun-if-changed={}", dbc_path.display());
     println!("cargo::rerun-if-changed=codegen.rs");
     let text = match std::fs::read_to_string(&dbc_path) {

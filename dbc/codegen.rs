@@ -63,6 +63,11 @@ fn snake(name: &str) -> String {
     name.to_ascii_lowercase()
 }
 
+/// `SEMI_ACTIVE` -> `semi-active`.
+fn kebab(label: &str) -> String {
+    label.to_ascii_lowercase().replace('_', "-")
+}
+
 /// `STATE_BODY_POS` -> `StateBodyPos`.
 fn camel(name: &str) -> String {
     name.split('_')
@@ -406,6 +411,18 @@ fn emit(
             let _ = writeln!(w, "            }},");
         }
         let _ = writeln!(w, "        ],");
+        let counter = m
+            .signals
+            .iter()
+            .position(|s| s.name == "COUNTER")
+            .unwrap_or(0);
+        let checksum = m
+            .signals
+            .iter()
+            .find(|s| s.name == "CHECKSUM")
+            .map_or(0, |s| s.start_bit / 8);
+        let _ = writeln!(w, "        counter_index: {counter},");
+        let _ = writeln!(w, "        checksum_byte: {checksum},");
         let _ = writeln!(w, "    }},");
     }
     let _ = writeln!(w, "];\n");
@@ -442,6 +459,16 @@ fn emit_enums(w: &mut String, messages: &[MessagePlan]) {
                 let _ = write!(w, "{ty}::{}, ", camel(label));
             }
             let _ = writeln!(w, "];");
+            let _ = writeln!(
+                w,
+                "    /// Position in [`Self::ALL`], for tables indexed by value."
+            );
+            let _ = writeln!(w, "    pub const fn index(self) -> usize {{");
+            let _ = writeln!(w, "        match self {{");
+            for (i, (_, label)) in s.values.iter().enumerate() {
+                let _ = writeln!(w, "            {ty}::{} => {i},", camel(label));
+            }
+            let _ = writeln!(w, "        }}\n    }}");
             let _ = writeln!(w, "    /// The raw value on the wire.");
             let _ = writeln!(w, "    pub const fn raw(self) -> i64 {{ self as i64 }}");
             let _ = writeln!(w, "    /// The label of the DBC's VAL_ table.");
@@ -460,7 +487,34 @@ fn emit_enums(w: &mut String, messages: &[MessagePlan]) {
             for (value, label) in &s.values {
                 let _ = writeln!(w, "            {value} => Some({ty}::{}),", camel(label));
             }
-            let _ = writeln!(w, "            _ => None,\n        }}\n    }}\n}}\n");
+            let _ = writeln!(w, "            _ => None,\n        }}\n    }}");
+            let _ = writeln!(
+                w,
+                "    /// The label in lower case with dashes (`SEMI_ACTIVE` is `semi-active`), as\n    /// command lines and config files spell it."
+            );
+            let _ = writeln!(w, "    pub const fn as_str(self) -> &'static str {{");
+            let _ = writeln!(w, "        match self {{");
+            for (_, label) in &s.values {
+                let _ = writeln!(
+                    w,
+                    "            {ty}::{} => {:?},",
+                    camel(label),
+                    kebab(label)
+                );
+            }
+            let _ = writeln!(w, "        }}\n    }}\n}}\n");
+            let _ = writeln!(
+                w,
+                "impl core::fmt::Display for {ty} {{\n    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {{ f.write_str(self.as_str()) }}\n}}\n"
+            );
+            let names: Vec<String> = s.values.iter().map(|(_, l)| kebab(l)).collect();
+            let _ = writeln!(
+                w,
+                "impl core::str::FromStr for {ty} {{\n    type Err = UnknownValue;\n    fn from_str(text: &str) -> Result<Self, UnknownValue> {{\n        Self::ALL.iter().copied().find(|v| v.as_str() == text).ok_or_else(|| UnknownValue {{ signal: {:?}, what: {:?}, given: text.to_string(), expected: {:?} }})\n    }}\n}}\n",
+                s.name,
+                s.name.to_ascii_lowercase().replace('_', " "),
+                names.join(", ")
+            );
         }
     }
 }
@@ -476,8 +530,16 @@ fn emit_message(w: &mut String, index: usize, m: &MessagePlan) {
         "impl Default for {ty} {{\n    fn default() -> Self {{ Self::new() }}\n}}\n"
     );
     let _ = writeln!(w, "impl {ty} {{");
-    let _ = writeln!(w, "    /// CAN id.");
+    let _ = writeln!(w, "    /// The 11-bit id's value.");
     let _ = writeln!(w, "    pub const ID: u16 = {:#05x};", m.id);
+    let _ = writeln!(
+        w,
+        "    /// The typed id: a standard (11-bit) id; an extended id with the same bits is another frame."
+    );
+    let _ = writeln!(
+        w,
+        "    pub const CAN_ID: CanId = CanId::Standard(Self::ID);"
+    );
     let _ = writeln!(w, "    /// Name in the database.");
     let _ = writeln!(w, "    pub const NAME: &'static str = {:?};", m.name);
     let _ = writeln!(w, "    /// Layout and E2E parameters.");
@@ -503,6 +565,14 @@ fn emit_message(w: &mut String, index: usize, m: &MessagePlan) {
     let _ = writeln!(
         w,
         "    /// Decodes a payload, checking only its length (E2E and ranges are separate checks).\n    pub fn decode(data: &[u8]) -> Result<Self, DecodeError> {{\n        Ok(Self {{ raw: Self::SPEC.payload(data)? }})\n    }}"
+    );
+    let _ = writeln!(
+        w,
+        "    /// Decodes a frame that is this message: a classic data frame with the standard id\n    /// and the length of the database; anything else is an error saying why.\n    pub fn from_frame(frame: &CanFrame) -> Result<Self, DecodeError> {{\n        match ours(frame)? {{\n            Self::ID => Self::decode(frame.data()),\n            id => Err(DecodeError::OtherMessage {{ expected: Self::NAME, id }}),\n        }}\n    }}"
+    );
+    let _ = writeln!(
+        w,
+        "    /// The classic data frame carrying this payload.\n    pub const fn to_frame(&self) -> CanFrame {{ CanFrame::from_payload(Self::CAN_ID, self.raw) }}"
     );
     for (si, s) in m.signals.iter().enumerate() {
         let getter = snake(&s.name);
@@ -552,6 +622,26 @@ fn emit_message(w: &mut String, index: usize, m: &MessagePlan) {
             "    /// Sets `{}` from a physical value; out of range or unselected by the multiplexor is an error.\n    pub fn set_{getter}(&mut self, value: f64) -> Result<&mut Self, EncodeError> {{\n        Self::SPEC.signals[{si}].set(&mut self.raw, Self::SPEC, value)?;\n        Ok(self)\n    }}",
             s.name
         );
+        if s.multiplexor || s.name == "COUNTER" {
+            // The multiplexor is set through its value table; COUNTER by E2E protection.
+        } else {
+            let select = match (mux, s.mux_value) {
+                (Some(mi), Some(v)) => format!(
+                    "Self::SPEC.signals[{mi}].set_raw_unchecked(&mut self.raw, {v});\n        "
+                ),
+                _ => String::new(),
+            };
+            let selects = if muxed {
+                " Selects it in the multiplexor first."
+            } else {
+                ""
+            };
+            let _ = writeln!(
+                w,
+                "    /// Sets `{}`, a value outside its range saturating at the range (not finite: 0);\n    /// returns whether the value was changed to fit.{selects}\n    pub fn set_{getter}_saturating(&mut self, value: f64) -> bool {{\n        {select}Self::SPEC.signals[{si}].set_saturating(&mut self.raw, value)\n    }}",
+                s.name
+            );
+        }
         if let Some(enum_ty) = &enum_ty {
             let _ = writeln!(
                 w,
@@ -571,6 +661,10 @@ fn emit_message(w: &mut String, index: usize, m: &MessagePlan) {
         w,
         "impl TryFrom<&[u8]> for {ty} {{\n    type Error = DecodeError;\n    fn try_from(data: &[u8]) -> Result<Self, DecodeError> {{ Self::decode(data) }}\n}}\n"
     );
+    let _ = writeln!(
+        w,
+        "impl TryFrom<&CanFrame> for {ty} {{\n    type Error = DecodeError;\n    fn try_from(frame: &CanFrame) -> Result<Self, DecodeError> {{ Self::from_frame(frame) }}\n}}\n"
+    );
 }
 
 fn emit_dispatch(w: &mut String, messages: &[MessagePlan]) {
@@ -586,18 +680,18 @@ fn emit_dispatch(w: &mut String, messages: &[MessagePlan]) {
     let _ = writeln!(w, "impl Message {{");
     let _ = writeln!(
         w,
-        "    /// Decodes a frame by id; an unknown id or a wrong length is an error.\n    pub fn decode(id: u16, data: &[u8]) -> Result<Self, DecodeError> {{\n        match id {{"
+        "    /// Decodes a frame of the database: a classic data frame whose standard id and length\n    /// are a message's. Extended, remote and unknown frames, and wrong lengths, are errors.\n    pub fn from_frame(frame: &CanFrame) -> Result<Self, DecodeError> {{\n        match ours(frame)? {{"
     );
     for m in messages {
         let ty = camel(&m.name);
         let _ = writeln!(
             w,
-            "            {ty}::ID => Ok(Message::{ty}({ty}::decode(data)?)),"
+            "            {ty}::ID => Ok(Message::{ty}({ty}::decode(frame.data())?)),"
         );
     }
     let _ = writeln!(
         w,
-        "            _ => Err(DecodeError::UnknownId(id)),\n        }}\n    }}"
+        "            id => Err(DecodeError::UnknownId(id)),\n        }}\n    }}"
     );
     let _ = writeln!(w, "    /// Layout and E2E parameters of this message.");
     let _ = writeln!(
@@ -617,6 +711,16 @@ fn emit_dispatch(w: &mut String, messages: &[MessagePlan]) {
     for m in messages {
         let ty = camel(&m.name);
         let _ = writeln!(w, "            Message::{ty}(m) => m.bytes(),");
+    }
+    let _ = writeln!(w, "        }}\n    }}");
+    let _ = writeln!(w, "    /// The classic data frame carrying this message.");
+    let _ = writeln!(
+        w,
+        "    pub fn to_frame(&self) -> CanFrame {{\n        match self {{"
+    );
+    for m in messages {
+        let ty = camel(&m.name);
+        let _ = writeln!(w, "            Message::{ty}(m) => m.to_frame(),");
     }
     let _ = writeln!(w, "        }}\n    }}\n}}");
 }

@@ -195,7 +195,11 @@ impl Config {
             .controller
             .parse()
             .map_err(|e: crate::laws::UnknownLaw| {
-                invalid("daemon.controller", &self.daemon.controller, &e.to_string())
+                invalid(
+                    "daemon.controller",
+                    &self.daemon.controller,
+                    &format!("unknown controller; expected one of {}", e.expected),
+                )
             })
     }
 

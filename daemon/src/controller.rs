@@ -2,46 +2,26 @@
 //! cycle at a time, frames out. The runtime drives it; tests drive it cycle by cycle.
 //!
 //! States: waiting for sensors → active → failsafe → shutdown. The first complete valid
-//! STATE set makes it active. When no complete valid set has arrived for
+//! STATE set makes it active. A CAN error frame reporting bus-off sends it to failsafe. When no complete valid set has arrived for
 //! `sensor_timeout_cycles` cycles it goes to failsafe (zero active force: the car rides on
 //! its passive suspension) and returns to active only after `recovery_cycles` consecutive
 //! cycles with a fresh valid set. Every rejected frame is counted by kind; the heartbeat and
 //! the fault-counter frame (one kind per frame, in rotation) go out every status period.
 
-use canbus::{CanFrame, CanId};
-use suspension_dbc::e2e::{E2eConfig, E2eSender};
-use suspension_dbc::{
-    EmuRunState, EmuStatus, FaultKind as WireFaultKind, SuspdFaultCounts, SuspdHeartbeat,
-    SuspdState,
-};
+use canbus::{BusEvent, CanFault, CanFrame};
+use suspension_dbc::e2e::{E2eConfig, E2eReceiver, E2eSender};
+use suspension_dbc::{EmuRunState, EmuStatus, Message, SuspdFaultCounts, SuspdHeartbeat};
 
-use crate::frames::{CommandEncoder, FaultKind, StateAssembler, Verdict};
+use crate::bus_faults::fault_kinds;
+use crate::frames::{
+    check_payload, decode_fault, CommandEncoder, FaultKind, StateAssembler, Verdict,
+};
 use crate::laws::{ControlLaw, LawName};
 use crate::measurement::{Command, Measurement};
 
-/// The daemon's state machine.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum DaemonState {
-    /// No valid sensor set yet.
-    WaitingForSensors,
-    /// Running the control law.
-    Active,
-    /// Sensors stale or invalid: zero active force until a run of good cycles.
-    Failsafe,
-    /// Stopping: zero force sent, nothing more.
-    Shutdown,
-}
-
-impl DaemonState {
-    fn wire(self) -> SuspdState {
-        match self {
-            DaemonState::WaitingForSensors => SuspdState::WaitingForSensors,
-            DaemonState::Active => SuspdState::Active,
-            DaemonState::Failsafe => SuspdState::Failsafe,
-            DaemonState::Shutdown => SuspdState::Shutdown,
-        }
-    }
-}
+/// The daemon's state machine: the heartbeat's `SUSPD_STATE` table (waiting for sensors,
+/// active, failsafe, shutdown).
+pub use suspension_dbc::SuspdState as DaemonState;
 
 /// Timing and fault handling of the core.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -68,15 +48,23 @@ impl Default for CoreConfig {
 }
 
 /// Counts of every fault kind since start.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct FaultCounters {
-    counts: [u64; 8],
+    counts: [u64; FaultKind::ALL.len()],
+}
+
+impl Default for FaultCounters {
+    fn default() -> Self {
+        FaultCounters {
+            counts: [0; FaultKind::ALL.len()],
+        }
+    }
 }
 
 impl FaultCounters {
     /// One more of this kind.
     pub fn add(&mut self, kind: FaultKind) {
-        self.counts[kind.index()] += 1;
+        self.counts[kind.index()] = self.counts[kind.index()].saturating_add(1);
     }
 
     /// How many of this kind.
@@ -120,10 +108,7 @@ pub struct ControllerCore {
     heartbeat_e2e: E2eSender,
     fault_e2e: E2eSender,
     fault_rotation: usize,
-}
-
-fn frame(id: u16, payload: [u8; 8]) -> CanFrame {
-    CanFrame::from_payload(CanId::Standard(id), payload)
+    emu_status: E2eReceiver,
 }
 
 impl ControllerCore {
@@ -147,6 +132,7 @@ impl ControllerCore {
             heartbeat_e2e: E2eSender::new(),
             fault_e2e: E2eSender::new(),
             fault_rotation: 0,
+            emu_status: E2eReceiver::new(config.e2e),
         }
     }
 
@@ -187,22 +173,31 @@ impl ControllerCore {
 
     fn fault(&mut self, kind: FaultKind) {
         self.faults.add(kind);
-        self.faults_since_heartbeat |= 1 << kind.index();
+        if let Some(bit) = 1u16.checked_shl(kind.index() as u32) {
+            self.faults_since_heartbeat |= bit;
+        }
     }
 
-    /// A received frame; returns what it did. Rejections are counted. An emulator reporting
-    /// its road finished parks the core (waiting for sensors, not a fault).
-    pub fn on_frame(&mut self, id: u16, data: &[u8]) -> Verdict {
-        if id == EmuStatus::ID {
-            if let Ok(status) = EmuStatus::decode(data) {
-                if status.emu_run_state_value() == Some(EmuRunState::Finished) {
-                    self.state = DaemonState::WaitingForSensors;
-                    self.stale_cycles = 0;
-                    self.latest = None;
-                }
+    /// What the bus delivered: a frame, or an error frame reporting a bus fault.
+    pub fn on_event(&mut self, event: &BusEvent) -> Verdict {
+        match event {
+            BusEvent::Frame(frame) => self.on_frame(frame),
+            BusEvent::Fault(fault) => {
+                self.on_bus_fault(fault);
+                Verdict::Ignored
             }
         }
-        let verdict = self.assembler.accept(id, data);
+    }
+
+    /// A received frame; returns what it did. Frames that are not of the database (29-bit,
+    /// remote, unknown ids) and damaged ones are counted and rejected; STATE frames feed
+    /// the measurement; the emulator's status is acted on after the same checks.
+    pub fn on_frame(&mut self, frame: &CanFrame) -> Verdict {
+        let verdict = match Message::from_frame(frame) {
+            Ok(Message::EmuStatus(status)) => self.on_emulator_status(&status),
+            Ok(message) => self.assembler.accept_message(&message),
+            Err(e) => Verdict::Rejected(decode_fault(&e)),
+        };
         match verdict {
             Verdict::Complete(m) => {
                 self.latest = Some(m);
@@ -212,6 +207,48 @@ impl ControllerCore {
             Verdict::Accepted | Verdict::Ignored => {}
         }
         verdict
+    }
+
+    /// The emulator's status, once it has passed E2E and range checks. Only one thing in it
+    /// moves the state machine: a road reported FINISHED parks an ACTIVE core in waiting
+    /// for sensors (no fault: the bench's run is over), so the next run starts clean. It
+    /// never leaves FAILSAFE: the recovery run of good cycles still applies.
+    fn on_emulator_status(&mut self, status: &EmuStatus) -> Verdict {
+        if let Err(kind) = check_payload(&mut self.emu_status, EmuStatus::SPEC, status.bytes()) {
+            return Verdict::Rejected(kind);
+        }
+        if status.emu_run_state_value() == Some(EmuRunState::Finished)
+            && self.state == DaemonState::Active
+        {
+            self.state = DaemonState::WaitingForSensors;
+            self.stale_cycles = 0;
+            self.latest = None;
+        }
+        Verdict::Ignored
+    }
+
+    /// A CAN error frame: each class it reports is counted; bus-off sends the core to
+    /// failsafe (from waiting too: the bus must prove itself with a recovery run).
+    pub fn on_bus_fault(&mut self, fault: &CanFault) {
+        for kind in fault_kinds(fault) {
+            self.fault(kind);
+        }
+        if fault.has(canbus::FaultClass::BusOff) {
+            self.good_run = 0;
+            self.fresh = false;
+            if matches!(
+                self.state,
+                DaemonState::Active | DaemonState::WaitingForSensors
+            ) {
+                self.enter_failsafe();
+            }
+        }
+    }
+
+    fn enter_failsafe(&mut self) {
+        self.failsafe_entries += 1;
+        self.law.reset();
+        self.state = DaemonState::Failsafe;
     }
 
     /// Whether a complete valid set arrived since the last cycle.
@@ -236,18 +273,16 @@ impl ControllerCore {
                 self.fault(FaultKind::SensorTimeout);
             }
         }
-        self.state = match self.state {
-            DaemonState::WaitingForSensors if self.fresh => DaemonState::Active,
+        match self.state {
+            DaemonState::WaitingForSensors if self.fresh => self.state = DaemonState::Active,
             DaemonState::Active if self.stale_cycles >= self.config.sensor_timeout_cycles => {
-                self.failsafe_entries += 1;
-                self.law.reset();
-                DaemonState::Failsafe
+                self.enter_failsafe()
             }
             DaemonState::Failsafe if self.good_run >= self.config.recovery_cycles => {
-                DaemonState::Active
+                self.state = DaemonState::Active
             }
-            other => other,
-        };
+            _ => {}
+        }
     }
 
     /// One control cycle, `dt` seconds after the last.
@@ -275,33 +310,38 @@ impl ControllerCore {
     /// The heartbeat and the next fault-counter frame.
     pub fn status_frames(&mut self) -> [CanFrame; 2] {
         let mut hb = SuspdHeartbeat::new();
-        hb.set_suspd_state_value(self.state.wire());
-        hb.set_control_law_value(self.law.name().wire_value());
-        let saturate = |v: u64, max: f64| (v as f64).min(max);
-        let _ = hb.set_active_faults(f64::from(self.faults_since_heartbeat));
-        let _ = hb.set_overruns(saturate(self.overruns, 65535.0));
-        let _ = hb.set_failsafe_entries(saturate(self.failsafe_entries, 4095.0));
+        hb.set_suspd_state_value(self.state);
+        hb.set_control_law_value(self.law.name());
+        hb.set_active_faults_saturating(f64::from(self.faults_since_heartbeat));
+        hb.set_overruns_saturating(self.overruns as f64);
+        hb.set_failsafe_entries_saturating(self.failsafe_entries as f64);
         self.heartbeat_e2e
             .protect(SuspdHeartbeat::SPEC, hb.bytes_mut());
         self.faults_since_heartbeat = 0;
-        let kind = WireFaultKind::ALL[self.fault_rotation % WireFaultKind::ALL.len()];
+        let kind = FaultKind::ALL[self.fault_rotation % FaultKind::ALL.len()];
         self.fault_rotation += 1;
         let mut fc = SuspdFaultCounts::new();
+        let count = self.faults.get(kind) as f64;
+        match kind {
+            FaultKind::BadCrc => fc.set_fault_count_bad_crc_saturating(count),
+            FaultKind::BadLength => fc.set_fault_count_bad_length_saturating(count),
+            FaultKind::CounterRepeat => fc.set_fault_count_counter_repeat_saturating(count),
+            FaultKind::CounterJump => fc.set_fault_count_counter_jump_saturating(count),
+            FaultKind::OutOfRange => fc.set_fault_count_out_of_range_saturating(count),
+            FaultKind::SensorTimeout => fc.set_fault_count_sensor_timeout_saturating(count),
+            FaultKind::UnknownId => fc.set_fault_count_unknown_id_saturating(count),
+            FaultKind::Overrun => fc.set_fault_count_overrun_saturating(count),
+            FaultKind::BusOff => fc.set_fault_count_bus_off_saturating(count),
+            FaultKind::ErrorPassive => fc.set_fault_count_error_passive_saturating(count),
+            FaultKind::NoAck => fc.set_fault_count_no_ack_saturating(count),
+            FaultKind::Controller => fc.set_fault_count_controller_saturating(count),
+            FaultKind::BusError => fc.set_fault_count_bus_error_saturating(count),
+        };
+        // The multiplexor after the value: the saturating setters select their own.
         fc.set_fault_kind_value(kind);
-        let count = saturate(self.faults.counts[kind.raw() as usize], 4_294_967_295.0);
-        let spec = SuspdFaultCounts::SPEC;
-        if let Some(signal) = spec
-            .signals
-            .iter()
-            .find(|s| s.mux_value == Some(kind.raw() as u64))
-        {
-            let _ = signal.set(fc.bytes_mut(), spec, count);
-        }
-        self.fault_e2e.protect(spec, fc.bytes_mut());
-        [
-            frame(SuspdHeartbeat::ID, *hb.bytes()),
-            frame(SuspdFaultCounts::ID, *fc.bytes()),
-        ]
+        self.fault_e2e
+            .protect(SuspdFaultCounts::SPEC, fc.bytes_mut());
+        [hb.to_frame(), fc.to_frame()]
     }
 
     /// Stops: the zero-force command to send last.

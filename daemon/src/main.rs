@@ -96,7 +96,8 @@ fn try_main() -> Result<()> {
     }
     init_logging(&config)?;
     let signals = Signals::register().context("cannot register signal handlers")?;
-    let summary = run(config, cli.config.clone(), signals)?;
+    // The bench and service managers wait for this line on stdout.
+    let summary = run(config, cli.config.clone(), signals, || println!("ready"))?;
     if let Some(path) = &cli.stats {
         let json = serde_json::to_string_pretty(&summary)?;
         std::fs::write(path, json + "\n")

@@ -78,14 +78,8 @@ pub struct Command {
     pub seat: f64,
 }
 
-/// Force actuators or variable dampers.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum CornerMode {
-    /// Active force, N.
-    Force,
-    /// Damping coefficient, N s/m.
-    Damping,
-}
+/// Force actuators or variable dampers: the COMMAND frame's `CMD_MODE` table.
+pub use suspension_dbc::CmdMode as CornerMode;
 
 impl Command {
     /// No active force: the car rides on its passive suspension.

@@ -39,7 +39,7 @@ unsafe impl GlobalAlloc for Counting {
 static GLOBAL: Counting = Counting;
 
 /// The STATE frames of step `k`, built into fixed buffers.
-fn frames(senders: &mut [E2eSender; 4], k: u64) -> [(u16, [u8; 8]); 4] {
+fn frames(senders: &mut [E2eSender; 4], k: u64) -> [canbus::CanFrame; 4] {
     let s = (k as f64 * 0.013).sin();
     let mut pos = StateBodyPos::new();
     let _ = pos
@@ -59,10 +59,10 @@ fn frames(senders: &mut [E2eSender; 4], k: u64) -> [(u16, [u8; 8]); 4] {
     senders[2].protect(StateWheelPos::SPEC, wheels.bytes_mut());
     senders[3].protect(StateWheelVel::SPEC, rates.bytes_mut());
     [
-        (StateBodyPos::ID, *pos.bytes()),
-        (StateBodyVel::ID, *vel.bytes()),
-        (StateWheelPos::ID, *wheels.bytes()),
-        (StateWheelVel::ID, *rates.bytes()),
+        pos.to_frame(),
+        vel.to_frame(),
+        wheels.to_frame(),
+        rates.to_frame(),
     ]
 }
 
@@ -89,15 +89,15 @@ fn a_control_cycle_allocates_nothing_for_any_law() {
         let mut senders: [E2eSender; 4] = Default::default();
         // Start-up: the first cycles may touch lazily initialised state.
         for k in 0..50 {
-            for (id, data) in frames(&mut senders, k) {
-                core.on_frame(id, &data);
+            for frame in frames(&mut senders, k) {
+                core.on_frame(&frame);
             }
             std::hint::black_box(core.cycle(dt));
         }
         let before = ALLOCATIONS.load(Ordering::Relaxed);
         for k in 50..2050 {
-            for (id, data) in frames(&mut senders, k) {
-                core.on_frame(id, &data);
+            for frame in frames(&mut senders, k) {
+                core.on_frame(&frame);
             }
             std::hint::black_box(core.cycle(dt));
         }

@@ -3,6 +3,7 @@
 
 #![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 
+use canbus::{BusEvent, CanFault, CanFrame, CanId, FaultClass};
 use suspd::controller::{ControllerCore, CoreConfig, DaemonState};
 use suspd::frames::FaultKind;
 use suspd::laws::{build, LawConfig, LawName};
@@ -26,7 +27,7 @@ impl Chassis {
         }
     }
 
-    fn set(&mut self, heave: f64) -> Vec<(u16, [u8; 8])> {
+    fn set(&mut self, heave: f64) -> Vec<CanFrame> {
         let mut pos = StateBodyPos::new();
         pos.set_body_heave(heave)
             .unwrap()
@@ -41,10 +42,10 @@ impl Chassis {
         self.senders[2].protect(StateWheelPos::SPEC, wheels.bytes_mut());
         self.senders[3].protect(StateWheelVel::SPEC, rates.bytes_mut());
         vec![
-            (StateBodyPos::ID, *pos.bytes()),
-            (StateBodyVel::ID, *vel.bytes()),
-            (StateWheelPos::ID, *wheels.bytes()),
-            (StateWheelVel::ID, *rates.bytes()),
+            pos.to_frame(),
+            vel.to_frame(),
+            wheels.to_frame(),
+            rates.to_frame(),
         ]
     }
 }
@@ -62,10 +63,14 @@ fn core(config: CoreConfig) -> ControllerCore {
     )
 }
 
-fn feed(core: &mut ControllerCore, frames: &[(u16, [u8; 8])]) {
-    for (id, data) in frames {
-        core.on_frame(*id, data);
+fn feed(core: &mut ControllerCore, frames: &[CanFrame]) {
+    for frame in frames {
+        core.on_frame(frame);
     }
+}
+
+fn standard(id: u16, data: &[u8]) -> CanFrame {
+    CanFrame::new(CanId::Standard(id), data).unwrap()
 }
 
 #[test]
@@ -112,22 +117,22 @@ fn every_rejected_frame_is_counted_by_kind() {
     let mut chassis = Chassis::new();
     feed(&mut core, &chassis.set(0.0));
     let good = chassis.set(0.01);
-    let (id, data) = good[0];
+    let (id, data) = (StateBodyPos::ID, good[0].data());
     // Bad CRC.
-    let mut bad = data;
+    let mut bad = data.to_vec();
     bad[0] ^= 0x01;
-    core.on_frame(id, &bad);
+    core.on_frame(&standard(id, &bad));
     // Wrong length.
-    core.on_frame(id, &data[..7]);
+    core.on_frame(&standard(id, &data[..7]));
     // The good frame, then the same again: a repeated counter.
-    core.on_frame(id, &data);
-    core.on_frame(id, &data);
+    core.on_frame(&good[0]);
+    core.on_frame(&good[0]);
     // A jump: skip five frames of this message.
     let mut later = Vec::new();
     for _ in 0..6 {
         later = chassis.set(0.01);
     }
-    core.on_frame(later[0].0, &later[0].1);
+    core.on_frame(&later[0]);
     // Out of range: a heave rate beyond the DBC's ±4 m/s but within the raw field, with a
     // right checksum and the next counter of its message (the first set used counter 0).
     let spec = StateBodyVel::SPEC;
@@ -138,9 +143,9 @@ fn every_rejected_frame_is_counted_by_kind() {
     let mut sender = E2eSender::new();
     sender.protect(spec, &mut [0; 8]);
     sender.protect(spec, out_of_range.bytes_mut());
-    core.on_frame(StateBodyVel::ID, out_of_range.bytes());
+    core.on_frame(&out_of_range.to_frame());
     // Unknown id.
-    core.on_frame(0x7AB, &[0; 8]);
+    core.on_frame(&standard(0x7AB, &[0; 8]));
     let f = core.faults();
     assert_eq!(f.get(FaultKind::BadCrc), 1);
     assert_eq!(f.get(FaultKind::BadLength), 1);
@@ -162,14 +167,13 @@ fn heartbeat_and_fault_counters_report_state_and_counts() {
         ..CoreConfig::default()
     });
     let mut chassis = Chassis::new();
-    let mut bad = chassis.set(0.0)[0].1;
+    let mut bad = chassis.set(0.0)[0].data().to_vec();
     bad[1] ^= 0x80;
-    core.on_frame(StateBodyPos::ID, &bad);
+    core.on_frame(&standard(StateBodyPos::ID, &bad));
     feed(&mut core, &chassis.set(0.0));
     let out = core.cycle(DT);
     let [hb, fc] = out.status_frames.unwrap();
-    let Message::SuspdHeartbeat(hb) = Message::decode(hb.id().raw() as u16, hb.data()).unwrap()
-    else {
+    let Message::SuspdHeartbeat(hb) = Message::from_frame(&hb).unwrap() else {
         panic!()
     };
     assert_eq!(hb.suspd_state_value(), Some(SuspdState::Active));
@@ -178,8 +182,7 @@ fn heartbeat_and_fault_counters_report_state_and_counts() {
         Some(suspension_dbc::ControlLaw::Anfsmc)
     );
     assert_eq!(hb.active_faults() as u32 & 1, 1, "bad CRC seen this period");
-    let Message::SuspdFaultCounts(fc) = Message::decode(fc.id().raw() as u16, fc.data()).unwrap()
-    else {
+    let Message::SuspdFaultCounts(fc) = Message::from_frame(&fc).unwrap() else {
         panic!()
     };
     assert_eq!(
@@ -201,9 +204,7 @@ fn shutdown_sends_zero_force() {
     let mut core = core(CoreConfig::default());
     let frames = core.shutdown();
     assert_eq!(core.state(), DaemonState::Shutdown);
-    let Message::SuspCmdCorners(c) =
-        Message::decode(frames[0].id().raw() as u16, frames[0].data()).unwrap()
-    else {
+    let Message::SuspCmdCorners(c) = Message::from_frame(&frames[0]).unwrap() else {
         panic!()
     };
     assert_eq!(c.cmd_mode_value(), Some(suspension_dbc::CmdMode::Force));
@@ -216,4 +217,190 @@ fn shutdown_sends_zero_force() {
         ],
         [Some(0.0); 4]
     );
+}
+
+/// A frame with another id or format but the payload of `genuine`.
+fn aliases_of(genuine: &CanFrame) -> Vec<CanFrame> {
+    let low = u32::from(genuine.id().raw() as u16);
+    let data = genuine.data().try_into().unwrap();
+    vec![
+        CanFrame::from_payload(CanId::Extended(low), data),
+        CanFrame::from_payload(CanId::Extended(0x1800_0000 | low), data),
+        CanFrame::from_payload(CanId::Extended(0x0001_0000 | low), data),
+        CanFrame::remote(genuine.id(), 8).unwrap(),
+        CanFrame::remote(genuine.id(), 0).unwrap(),
+    ]
+}
+
+#[test]
+fn extended_and_remote_frames_on_our_ids_are_unknown_and_never_displace_genuine_ones() {
+    let mut core = core(CoreConfig::default());
+    let mut chassis = Chassis::new();
+    // Aliases of every STATE frame and of an EMU_STATUS saying FINISHED.
+    let mut status = suspension_dbc::EmuStatus::new();
+    status.set_emu_run_state_value(suspension_dbc::EmuRunState::Finished);
+    E2eSender::new().protect(suspension_dbc::EmuStatus::SPEC, status.bytes_mut());
+    let set = chassis.set(0.3);
+    let mut sent = 0;
+    for genuine in set.iter().chain([&status.to_frame()]) {
+        for alias in aliases_of(genuine) {
+            core.on_frame(&alias);
+            sent += 1;
+        }
+    }
+    for _ in 0..5 {
+        assert_eq!(core.cycle(DT).state, DaemonState::WaitingForSensors);
+    }
+    assert_eq!(core.faults().get(FaultKind::UnknownId), sent);
+    // Aliases carrying the payloads of the next genuine set (same counters), first.
+    let genuine = chassis.set(0.01);
+    for frame in &genuine {
+        for alias in aliases_of(frame) {
+            core.on_frame(&alias);
+        }
+    }
+    feed(&mut core, &genuine);
+    let out = core.cycle(DT);
+    assert_eq!(out.state, DaemonState::Active);
+    assert!(out.fresh, "the genuine set completed");
+    assert_eq!(core.faults().get(FaultKind::CounterRepeat), 0);
+    assert_eq!(core.faults().get(FaultKind::BadCrc), 0);
+    // The law acted on 0.01 m of heave, not the aliases' 0.3 m: compare with a twin core
+    // fed the genuine set alone.
+    let mut twin = self::core(CoreConfig::default());
+    feed(&mut twin, &genuine);
+    assert_eq!(twin.cycle(DT).command, out.command);
+}
+
+fn finished_status(sender: &mut E2eSender) -> CanFrame {
+    let mut status = suspension_dbc::EmuStatus::new();
+    status.set_emu_run_state_value(suspension_dbc::EmuRunState::Finished);
+    sender.protect(suspension_dbc::EmuStatus::SPEC, status.bytes_mut());
+    status.to_frame()
+}
+
+/// Runs the core into failsafe, then returns the cycle (counted from the first good set
+/// after it) on which it was ACTIVE again, with `during` called once before the first good
+/// set and on every cycle of the recovery.
+fn recovery_cycles(
+    mut during: impl FnMut(&mut ControllerCore, u32),
+) -> (u32, suspd::controller::FaultCounters) {
+    let config = CoreConfig {
+        sensor_timeout_cycles: 3,
+        recovery_cycles: 25,
+        ..CoreConfig::default()
+    };
+    let mut core = core(config);
+    let mut chassis = Chassis::new();
+    feed(&mut core, &chassis.set(0.01));
+    assert_eq!(core.cycle(DT).state, DaemonState::Active);
+    for _ in 0..3 {
+        core.cycle(DT);
+    }
+    assert_eq!(core.state(), DaemonState::Failsafe);
+    for k in 1..=100 {
+        during(&mut core, k);
+        feed(&mut core, &chassis.set(0.01));
+        if core.cycle(DT).state == DaemonState::Active {
+            return (k, *core.faults());
+        }
+    }
+    panic!("never recovered")
+}
+
+#[test]
+fn emulator_status_cannot_shorten_the_recovery_run() {
+    let (plain, _) = recovery_cycles(|_, _| {});
+    assert_eq!(plain, 25);
+    // A FINISHED status with a wrong CHECKSUM, on every recovery cycle: counted, ignored.
+    let mut sender = E2eSender::new();
+    let (with_bad, faults) = recovery_cycles(|core, _| {
+        let mut bad = finished_status(&mut sender).data().to_vec();
+        bad[7] ^= 0x5A;
+        core.on_frame(&standard(suspension_dbc::EmuStatus::ID, &bad));
+    });
+    assert_eq!(with_bad, 25);
+    assert_eq!(faults.get(FaultKind::BadCrc), 25);
+    // A valid FINISHED status during failsafe does not park the core either.
+    let mut sender = E2eSender::new();
+    let (with_valid, faults) = recovery_cycles(|core, k| {
+        if k % 5 == 1 {
+            assert_eq!(
+                core.on_frame(&finished_status(&mut sender)),
+                suspd::frames::Verdict::Ignored
+            );
+        }
+    });
+    assert_eq!(with_valid, 25);
+    assert_eq!(faults.get(FaultKind::BadCrc), 0);
+    // Out of range (EMU_RUN_STATE 3) with a right checksum: counted as such.
+    let mut sender = E2eSender::new();
+    let (out_of_range, faults) = recovery_cycles(|core, k| {
+        if k == 1 {
+            let mut status = suspension_dbc::EmuStatus::new();
+            let spec = suspension_dbc::EmuStatus::SPEC;
+            spec.signal("EMU_RUN_STATE")
+                .unwrap()
+                .set_raw_unchecked(status.bytes_mut(), 3);
+            sender.protect(spec, status.bytes_mut());
+            core.on_frame(&status.to_frame());
+        }
+    });
+    assert_eq!(out_of_range, 25);
+    assert_eq!(faults.get(FaultKind::OutOfRange), 1);
+}
+
+#[test]
+fn a_valid_finished_status_parks_an_active_core_without_a_fault() {
+    let mut core = core(CoreConfig::default());
+    let mut chassis = Chassis::new();
+    feed(&mut core, &chassis.set(0.01));
+    assert_eq!(core.cycle(DT).state, DaemonState::Active);
+    core.on_frame(&finished_status(&mut E2eSender::new()));
+    let out = core.cycle(DT);
+    assert_eq!(out.state, DaemonState::WaitingForSensors);
+    assert_eq!(out.command, suspd::Command::ZERO_FORCE);
+    assert_eq!(core.failsafe_entries(), 0);
+}
+
+#[test]
+fn error_frames_are_counted_by_class_and_bus_off_means_failsafe() {
+    let mut core = core(CoreConfig::default());
+    let mut chassis = Chassis::new();
+    feed(&mut core, &chassis.set(0.01));
+    assert_eq!(core.cycle(DT).state, DaemonState::Active);
+    let passive = CanFault::new(0x004, [0, 0x10, 0, 0, 0, 0, 0, 0]);
+    let warning = CanFault::new(0x004, [0, 0x04, 0, 0, 0, 0, 0, 0]);
+    for fault in [
+        CanFault::from_class(FaultClass::NoAck),
+        passive,
+        warning,
+        CanFault::from_class(FaultClass::Protocol),
+    ] {
+        core.on_event(&BusEvent::Fault(fault));
+    }
+    feed(&mut core, &chassis.set(0.01));
+    assert_eq!(
+        core.cycle(DT).state,
+        DaemonState::Active,
+        "only bus-off is failsafe"
+    );
+    core.on_event(&BusEvent::Fault(CanFault::from_class(FaultClass::BusOff)));
+    // Even with a fresh set in the same cycle.
+    feed(&mut core, &chassis.set(0.01));
+    let out = core.cycle(DT);
+    assert_eq!(out.state, DaemonState::Failsafe);
+    assert_eq!(out.command, suspd::Command::ZERO_FORCE);
+    let f = core.faults();
+    assert_eq!(
+        [
+            f.get(FaultKind::NoAck),
+            f.get(FaultKind::ErrorPassive),
+            f.get(FaultKind::Controller),
+            f.get(FaultKind::BusError),
+            f.get(FaultKind::BusOff),
+        ],
+        [1, 1, 1, 1, 1]
+    );
+    assert_eq!(core.failsafe_entries(), 1);
 }

@@ -35,7 +35,7 @@ fn names_round_trip_and_unknown_names_are_errors() {
     }
     let e = "fuzzy".parse::<LawName>().unwrap_err().to_string();
     assert!(
-        e.contains("unknown controller \"fuzzy\"") && e.contains("anfsmc-fixed"),
+        e.contains("unknown control law \"fuzzy\"") && e.contains("anfsmc-fixed"),
         "{e}"
     );
 }

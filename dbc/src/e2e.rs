@@ -9,43 +9,30 @@ use crate::spec::MessageSpec;
 /// Counter values run 0..=14; 15 is never sent.
 pub const COUNTER_MODULUS: u8 = 15;
 
-const CRC8_POLY: u8 = 0x1D;
+/// CRC8 SAE J1850: poly 0x1D, init 0xFF, final XOR 0xFF, check value 0x4B.
+static CRC8_J1850: crc::Crc<u8> = crc::Crc::<u8>::new(&crc::CRC_8_SAE_J1850);
 
-fn crc8_update(mut crc: u8, byte: u8) -> u8 {
-    crc ^= byte;
-    for _ in 0..8 {
-        crc = if crc & 0x80 != 0 {
-            (crc << 1) ^ CRC8_POLY
-        } else {
-            crc << 1
-        };
-    }
-    crc
-}
-
-/// CRC8 SAE J1850: poly 0x1D, init 0xFF, final XOR 0xFF.
+/// CRC8 SAE J1850 of a byte string.
 pub fn crc8_j1850(bytes: &[u8]) -> u8 {
-    bytes.iter().fold(0xFF, |crc, &b| crc8_update(crc, b)) ^ 0xFF
+    CRC8_J1850.checksum(bytes)
 }
 
-/// The CHECKSUM a payload should carry.
+/// The CHECKSUM a payload should carry: the CRC over the data id (low byte, high byte) and
+/// every payload byte but the CHECKSUM byte.
 pub fn checksum(spec: &MessageSpec, payload: &[u8; 8]) -> u8 {
-    let [lo, hi] = spec.data_id.to_le_bytes();
-    let skip = spec.checksum_byte();
-    let mut crc = crc8_update(crc8_update(0xFF, lo), hi);
-    for (i, &b) in payload.iter().enumerate() {
-        if i != skip {
-            crc = crc8_update(crc, b);
-        }
-    }
-    crc ^ 0xFF
+    let skip = usize::from(spec.checksum_byte).min(payload.len() - 1);
+    let mut digest = CRC8_J1850.digest();
+    digest.update(&spec.data_id.to_le_bytes());
+    digest.update(&payload[..skip]);
+    digest.update(&payload[skip + 1..]);
+    digest.finalize()
 }
 
 /// Writes COUNTER and then CHECKSUM into a payload.
 pub fn protect(spec: &MessageSpec, payload: &mut [u8; 8], counter: u8) {
     spec.counter()
         .set_raw_unchecked(payload, i64::from(counter % COUNTER_MODULUS));
-    payload[spec.checksum_byte()] = checksum(spec, payload);
+    payload[usize::from(spec.checksum_byte)] = checksum(spec, payload);
 }
 
 /// The sender side: one alive counter per message.
@@ -157,7 +144,7 @@ impl E2eReceiver {
     /// Checks CHECKSUM and COUNTER; `Ok(counter)` when the frame is accepted.
     pub fn check(&mut self, spec: &MessageSpec, payload: &[u8; 8]) -> Result<u8, E2eError> {
         let expected = checksum(spec, payload);
-        let found = payload[spec.checksum_byte()];
+        let found = payload[usize::from(spec.checksum_byte)];
         if found != expected {
             return Err(E2eError::BadChecksum { found, expected });
         }

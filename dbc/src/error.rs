@@ -3,9 +3,23 @@
 /// A frame that cannot be decoded.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum DecodeError {
-    /// The id is not in the database.
+    /// A 29-bit id: every message of the database has an 11-bit one, whatever the low bits.
+    #[error("extended CAN id {0:#010x}: not in the database (its ids are 11-bit)")]
+    Extended(u32),
+    /// A remote (RTR) frame: the database has data frames only.
+    #[error("remote frame on {0:#05x}: the database has data frames only")]
+    Remote(u16),
+    /// The 11-bit id is not in the database.
     #[error("unknown CAN id {0:#05x}")]
     UnknownId(u16),
+    /// Another message of the database than the one asked for.
+    #[error("CAN id {id:#05x} is not {expected}")]
+    OtherMessage {
+        /// The message asked for.
+        expected: &'static str,
+        /// The id received.
+        id: u16,
+    },
     /// The payload length differs from the database's.
     #[error("{message}: payload of {actual} bytes, expected {expected}")]
     WrongLength {
@@ -16,6 +30,31 @@ pub enum DecodeError {
         /// Length received.
         actual: usize,
     },
+}
+
+impl DecodeError {
+    /// Whether the frame is not ours at all (extended, remote or an id the database lacks),
+    /// as opposed to one of our messages arriving damaged.
+    pub const fn is_foreign(&self) -> bool {
+        matches!(
+            self,
+            DecodeError::Extended(_) | DecodeError::Remote(_) | DecodeError::UnknownId(_)
+        )
+    }
+}
+
+/// A name that is not in a value table (`--controller anfmsc`, say).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown {what} {given:?}; expected one of {expected}")]
+pub struct UnknownValue {
+    /// The signal whose table was searched.
+    pub signal: &'static str,
+    /// The signal in words (`CONTROL_LAW` is `control law`).
+    pub what: &'static str,
+    /// What was given.
+    pub given: String,
+    /// The table's names, comma-separated.
+    pub expected: &'static str,
 }
 
 /// A value that cannot be encoded.

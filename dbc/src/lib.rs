@@ -15,10 +15,11 @@
 //! let mut frame = StateBodyPos::new();
 //! frame.set_body_heave(0.0123)?.set_body_pitch(-0.002)?;
 //! E2eSender::new().protect(StateBodyPos::SPEC, frame.bytes_mut());
-//! let Message::StateBodyPos(back) = Message::decode(StateBodyPos::ID, frame.bytes())? else {
-//!     unreachable!()
-//! };
+//! let back = StateBodyPos::from_frame(&frame.to_frame())?;
 //! assert!((back.body_heave() - 0.0123).abs() < 1e-4);
+//! // The same bits on a 29-bit id are not this message.
+//! let aliased = canbus::CanFrame::from_payload(canbus::CanId::Extended(0x0001_0200), *frame.bytes());
+//! assert!(Message::from_frame(&aliased).is_err_and(|e| e.is_foreign()));
 //! assert!(frame.set_body_heave(1.0).is_err()); // outside the +-0.4 m range
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
@@ -28,12 +29,17 @@ pub mod e2e;
 mod error;
 mod spec;
 
-pub use error::{DecodeError, EncodeError};
-pub use spec::{message_by_id, message_by_name, FrameGroup, MessageSpec, SignalSpec, PAYLOAD_LEN};
+pub use error::{DecodeError, EncodeError, UnknownValue};
+pub use spec::{
+    message_by_id, message_by_name, ours, FrameGroup, MessageSpec, SignalSpec, PAYLOAD_LEN,
+};
 
 #[allow(clippy::all, missing_docs)]
 mod generated {
-    use crate::{DecodeError, EncodeError, FrameGroup, MessageSpec, SignalSpec};
+    use crate::{
+        ours, DecodeError, EncodeError, FrameGroup, MessageSpec, SignalSpec, UnknownValue,
+    };
+    use canbus::{CanFrame, CanId};
     include!(concat!(env!("OUT_DIR"), "/codec.rs"));
 }
 pub use generated::*;

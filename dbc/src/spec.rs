@@ -1,5 +1,7 @@
 //! The layout of messages and signals, as read from the database, and the bit-level codec.
 
+use canbus::{CanFrame, CanId};
+
 use crate::error::{DecodeError, EncodeError};
 
 /// The frame groups of the wire contract.
@@ -65,6 +67,10 @@ pub struct MessageSpec {
     pub group: FrameGroup,
     /// Every signal, COUNTER and CHECKSUM included.
     pub signals: &'static [SignalSpec],
+    /// Index of the E2E alive counter in `signals`.
+    pub counter_index: usize,
+    /// Byte index of the E2E CHECKSUM.
+    pub checksum_byte: u8,
 }
 
 /// Payload length of every frame of the contract.
@@ -158,6 +164,20 @@ impl SignalSpec {
         insert(payload, self.start_bit, self.size, raw as u64);
     }
 
+    /// Writes a physical value clipped to the range (a value that is not finite writes 0);
+    /// returns whether it had to be changed. Ignores the multiplexor.
+    pub fn set_saturating(&self, payload: &mut [u8; 8], value: f64) -> bool {
+        let fitted = if value.is_finite() {
+            value.clamp(self.min, self.max)
+        } else {
+            0.0
+        };
+        let raw = ((fitted - self.offset) / self.factor).round() as i64;
+        let (lo, hi) = self.raw_limits();
+        self.set_raw_unchecked(payload, raw.clamp(lo, hi));
+        fitted != value
+    }
+
     /// Writes a physical value; the multiplexor must already select this signal.
     pub fn set(
         &self,
@@ -197,16 +217,7 @@ impl MessageSpec {
 
     /// The E2E alive counter.
     pub fn counter(&self) -> &'static SignalSpec {
-        self.signal("COUNTER")
-            .unwrap_or_else(|| unreachable!("codegen guarantees a COUNTER in {}", self.name))
-    }
-
-    /// Byte index of the E2E CHECKSUM.
-    pub fn checksum_byte(&self) -> usize {
-        let checksum = self
-            .signal("CHECKSUM")
-            .unwrap_or_else(|| unreachable!("codegen guarantees a CHECKSUM in {}", self.name));
-        usize::from(checksum.start_bit / 8)
+        &self.signals[self.counter_index]
     }
 
     /// Copies a payload after checking its length.
@@ -268,4 +279,14 @@ pub fn message_by_id(id: u16) -> Option<&'static MessageSpec> {
 /// The message with this name.
 pub fn message_by_name(name: &str) -> Option<&'static MessageSpec> {
     crate::MESSAGES.iter().find(|m| m.name == name)
+}
+
+/// The 11-bit id of a frame that can be one of ours: a data frame with a standard id.
+/// (Frames of this crate's transports are classic CAN; the database has no CAN FD message.)
+pub fn ours(frame: &CanFrame) -> Result<u16, DecodeError> {
+    match frame.id() {
+        CanId::Extended(id) => Err(DecodeError::Extended(id)),
+        CanId::Standard(id) if frame.is_remote() => Err(DecodeError::Remote(id)),
+        CanId::Standard(id) => Ok(id),
+    }
 }

@@ -187,7 +187,8 @@ fn we_decode_what_cantools_encodes() {
                 u8::from_str_radix(&frame["data"].as_str().unwrap()[2 * i..2 * i + 2], 16).unwrap()
             })
             .collect();
-        let message = Message::decode(id, &data).unwrap();
+        let can_frame = canbus::CanFrame::new(canbus::CanId::Standard(id), &data).unwrap();
+        let message = Message::from_frame(&can_frame).unwrap();
         let spec = message.spec();
         let theirs = frame["signals"].as_object().unwrap();
         let ours: Vec<_> = spec.decode_signals(message.bytes()).collect();

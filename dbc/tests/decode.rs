@@ -2,6 +2,7 @@
 
 #![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 
+use canbus::{CanFrame, CanId};
 use proptest::prelude::*;
 use suspension_dbc::e2e::{E2eConfig, E2eReceiver};
 use suspension_dbc::{CmdMode, DecodeError, EncodeError, Message, SuspCmdCorners, MESSAGES};
@@ -12,23 +13,36 @@ proptest! {
     #[test]
     fn decoding_arbitrary_frames_never_panics(
         id in prop_oneof![0u16..0x800, proptest::sample::select(MESSAGES.iter().map(|m| m.id).collect::<Vec<_>>())],
-        data in proptest::collection::vec(any::<u8>(), 0..80),
+        data in proptest::collection::vec(any::<u8>(), 0..=8),
+        extended in any::<bool>(),
+        remote in any::<bool>(),
     ) {
-        match Message::decode(id, &data) {
+        let can_id = if extended { CanId::Extended(u32::from(id)) } else { CanId::Standard(id) };
+        let frame = if remote {
+            CanFrame::remote(can_id, data.len()).unwrap()
+        } else {
+            CanFrame::new(can_id, &data).unwrap()
+        };
+        match Message::from_frame(&frame) {
             Ok(message) => {
+                prop_assert!(!extended && !remote);
                 prop_assert_eq!(data.len(), 8);
                 let spec = message.spec();
                 prop_assert_eq!(spec.id, id);
+                prop_assert_eq!(message.to_frame(), frame);
                 // Everything a receiver does with a decoded frame is total too.
                 let _ = spec.decode_signals(message.bytes()).count();
                 let _ = spec.first_out_of_range(message.bytes());
                 let _ = E2eReceiver::new(E2eConfig::default()).check(spec, message.bytes());
             }
+            Err(DecodeError::Extended(got)) => prop_assert!(extended && got == u32::from(id)),
+            Err(DecodeError::Remote(got)) => prop_assert!(!extended && remote && got == id),
             Err(DecodeError::UnknownId(got)) => {
-                prop_assert_eq!(got, id);
+                prop_assert!(!extended && !remote && got == id);
                 prop_assert!(MESSAGES.iter().all(|m| m.id != id));
             }
             Err(DecodeError::WrongLength { actual, .. }) => prop_assert_eq!(actual, data.len()),
+            Err(e @ DecodeError::OtherMessage { .. }) => prop_assert!(false, "{e}"),
         }
     }
 

@@ -87,7 +87,7 @@ fn counter_fifteen_is_invalid() {
     let mut payload = [0u8; 8];
     protect(spec, &mut payload, 0);
     spec.counter().set_raw_unchecked(&mut payload, 15);
-    payload[spec.checksum_byte()] = suspension_dbc::e2e::checksum(spec, &payload);
+    payload[usize::from(spec.checksum_byte)] = suspension_dbc::e2e::checksum(spec, &payload);
     let mut receiver = E2eReceiver::new(E2eConfig::default());
     assert_eq!(
         receiver.check(spec, &payload),

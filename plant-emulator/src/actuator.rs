@@ -9,14 +9,10 @@
 use crate::model::DeviceForces;
 use crate::params::CarParams;
 
-/// What the corners are commanded to be.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum CornerMode {
-    /// Force actuators in parallel with the passive dampers; values in N.
-    Force,
-    /// Variable dampers replacing the passive dampers; values in N s/m.
-    Damping,
-}
+/// What the corners are commanded to be (the COMMAND frame's `CMD_MODE` table): force
+/// actuators in parallel with the passive dampers (N), or variable dampers replacing them
+/// (N s/m).
+pub use suspension_dbc::CmdMode as CornerMode;
 
 /// One command for all devices.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -38,16 +34,10 @@ impl ActuatorCommand {
     };
 }
 
-/// The actuator-side watchdog.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Watchdog {
-    /// No command yet: passive.
-    Waiting,
-    /// Commands arriving in time.
-    Ok,
-    /// No command within the timeout.
-    Tripped,
-}
+/// The actuator-side watchdog (the emulator status's `ACTUATOR_WATCHDOG` table): waiting
+/// for a first command (passive), commands arriving in time, or tripped (no command within
+/// the timeout).
+pub use suspension_dbc::ActuatorWatchdog as Watchdog;
 
 /// The five devices' internal states.
 #[derive(Debug, Clone)]

@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 
 use canbus::Transport;
 use suspension_dbc::e2e::{E2eConfig, E2eReceiver};
-use suspension_dbc::{Message, SuspdState};
+use suspension_dbc::{SuspdHeartbeat, SuspdState};
 
 use crate::node::PlantNode;
 use crate::road::Road;
@@ -80,13 +80,12 @@ pub fn arm(
         while let Some(r) = bus.recv_timeout(deadline.saturating_duration_since(Instant::now()))? {
             let Some(f) = r.frame() else { continue };
             log(f);
-            let Ok(Message::SuspdHeartbeat(hb)) = Message::decode(f.id().raw() as u16, f.data())
-            else {
+            let Ok(hb) = SuspdHeartbeat::from_frame(f) else {
                 continue;
             };
-            if heartbeat_e2e
-                .check(suspension_dbc::SuspdHeartbeat::SPEC, hb.bytes())
-                .is_err()
+            let spec = SuspdHeartbeat::SPEC;
+            if heartbeat_e2e.check(spec, hb.bytes()).is_err()
+                || spec.first_out_of_range(hb.bytes()).is_some()
             {
                 steady = 0;
                 continue;

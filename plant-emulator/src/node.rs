@@ -3,14 +3,12 @@
 //! suspension devices, advances one control cycle of plant steps, and reports its status.
 //! The `plant-emulator run` runtime and the in-process lockstep loop both drive this.
 
-use canbus::{CanFrame, CanId};
-use suspension_dbc::e2e::{E2eConfig, E2eSender};
-use suspension_dbc::{ActuatorWatchdog, EmuMode, EmuRunState, EmuStatus, SensorGroup};
-
-use crate::actuator::Watchdog;
 use crate::frames::{CommandDecoder, CommandVerdict, SensorEncoder, StateEncoder};
 use crate::metrics::Metrics;
 use crate::sim::Simulation;
+use canbus::CanFrame;
+use suspension_dbc::e2e::{E2eConfig, E2eSender};
+use suspension_dbc::{EmuMode, EmuRunState, EmuStatus, SensorGroup};
 
 /// What a cycle of plant steps saw.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -94,8 +92,8 @@ impl PlantNode {
     }
 
     /// A received frame: a complete valid command is applied at once.
-    pub fn on_frame(&mut self, id: u16, data: &[u8]) -> CommandVerdict {
-        let verdict = self.commands.accept(id, data);
+    pub fn on_frame(&mut self, frame: &CanFrame) -> CommandVerdict {
+        let verdict = self.commands.accept(frame);
         if let CommandVerdict::Command(c) = verdict {
             self.sim.command(c);
             self.commands_applied += 1;
@@ -128,13 +126,10 @@ impl PlantNode {
     /// The emulator's status frame.
     pub fn status_frame(&mut self, finished: bool) -> CanFrame {
         let mut status = EmuStatus::new();
-        let _ =
-            status.set_sim_step((self.sim.steps() / self.steps_per_cycle) as f64 % 4_294_967_296.0);
-        status.set_actuator_watchdog_value(match self.sim.watchdog() {
-            Watchdog::Waiting => ActuatorWatchdog::Waiting,
-            Watchdog::Ok => ActuatorWatchdog::Ok,
-            Watchdog::Tripped => ActuatorWatchdog::Tripped,
-        });
+        status.set_sim_step_saturating(
+            ((self.sim.steps() / self.steps_per_cycle) % (1 << 32)) as f64,
+        );
+        status.set_actuator_watchdog_value(self.sim.watchdog());
         status.set_emu_mode_value(if self.lockstep {
             EmuMode::Lockstep
         } else {
@@ -150,7 +145,7 @@ impl PlantNode {
             EmuRunState::Running
         });
         self.status_e2e.protect(EmuStatus::SPEC, status.bytes_mut());
-        CanFrame::from_payload(CanId::Standard(EmuStatus::ID), *status.bytes())
+        status.to_frame()
     }
 
     /// The indices so far.

@@ -291,7 +291,7 @@ pub fn run(
                 };
                 let Some(f) = r.frame() else { continue };
                 log.line(f);
-                if let CommandVerdict::Command(_) = node.on_frame(f.id().raw() as u16, f.data()) {
+                if let CommandVerdict::Command(_) = node.on_frame(f) {
                     round_trips.push(sent_at.elapsed().as_secs_f64() * 1e6);
                     awaiting = false;
                     break;
@@ -307,7 +307,7 @@ pub fn run(
                 let Some(f) = r.frame() else { continue };
                 log.line(f);
                 let was_tripped = node.sim().watchdog() == crate::actuator::Watchdog::Tripped;
-                if let CommandVerdict::Command(_) = node.on_frame(f.id().raw() as u16, f.data()) {
+                if let CommandVerdict::Command(_) = node.on_frame(f) {
                     if was_tripped {
                         let t = node.sim().time();
                         eprintln!("plant-emulator: commands resumed at t = {t:.3} s");

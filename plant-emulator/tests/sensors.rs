@@ -78,7 +78,7 @@ fn sensor_frames_carry_the_sensors_within_one_resolution_step() {
         );
     };
     for f in &frames {
-        match Message::decode(f.id().raw() as u16, f.data()).unwrap() {
+        match Message::from_frame(&f).unwrap() {
             Message::SensorRideHeight(m) => {
                 close(
                     "deflection FL",
@@ -124,9 +124,7 @@ fn sensor_frames_carry_the_sensors_within_one_resolution_step() {
             other => panic!("not a SENSOR frame: {other:?}"),
         }
     }
-    let Message::EmuStatus(status) =
-        Message::decode(0x310, node.status_frame(false).data()).unwrap()
-    else {
+    let Message::EmuStatus(status) = Message::from_frame(&node.status_frame(false)).unwrap() else {
         panic!("not the status frame")
     };
     assert_eq!(status.sensor_group_value(), Some(SensorGroup::Sensor));

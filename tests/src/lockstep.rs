@@ -161,9 +161,7 @@ pub fn run(spec: &RunSpec, mut progress: impl FnMut(f64)) -> Result<RunOutcome, 
             let Some(frame) = received.frame() else {
                 continue;
             };
-            if let Verdict::Rejected(kind) =
-                controller.on_frame(frame.id().raw() as u16, frame.data())
-            {
+            if let Verdict::Rejected(kind) = controller.on_frame(frame) {
                 return Err(RunError::Lockstep {
                     cycle,
                     what: format!("STATE frame rejected: {kind:?}"),
@@ -184,7 +182,7 @@ pub fn run(spec: &RunSpec, mut progress: impl FnMut(f64)) -> Result<RunOutcome, 
             let Some(frame) = received.frame() else {
                 continue;
             };
-            match plant.on_frame(frame.id().raw() as u16, frame.data()) {
+            match plant.on_frame(frame) {
                 CommandVerdict::Command(_) => break,
                 CommandVerdict::Rejected => {
                     return Err(RunError::Lockstep {

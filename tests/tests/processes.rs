@@ -142,7 +142,7 @@ fn sigterm_sends_a_zero_force_command_and_exits_within_100_ms() {
     let status = loop {
         while let Some(r) = chassis.recv_timeout(Duration::from_millis(1)).unwrap() {
             let f = r.frame().unwrap();
-            if let Ok(Message::SuspCmdCorners(c)) = Message::decode(f.id().raw() as u16, f.data()) {
+            if let Ok(Message::SuspCmdCorners(c)) = Message::from_frame(&f) {
                 assert_eq!(c.cmd_mode_value(), Some(CmdMode::Force));
                 last_corner_forces = Some([
                     c.cmd_force_fl(),
@@ -163,7 +163,7 @@ fn sigterm_sends_a_zero_force_command_and_exits_within_100_ms() {
     let took = signalled.elapsed();
     while let Some(r) = chassis.recv_timeout(Duration::from_millis(20)).unwrap() {
         let f = r.frame().unwrap();
-        if let Ok(Message::SuspCmdCorners(c)) = Message::decode(f.id().raw() as u16, f.data()) {
+        if let Ok(Message::SuspCmdCorners(c)) = Message::from_frame(&f) {
             last_corner_forces = Some([
                 c.cmd_force_fl(),
                 c.cmd_force_fr(),

@@ -234,7 +234,7 @@ fn can_utils_capture_a_run_both_decoders_read_it_and_canbusload_agrees_with_the_
         let logged = canbus::candump::parse_line(line).unwrap();
         let f = logged.frame;
         assert_eq!(logged.iface, "vcan0");
-        if let Err(e) = suspension_dbc::Message::decode(f.id().raw() as u16, f.data()) {
+        if let Err(e) = suspension_dbc::Message::from_frame(&f) {
             panic!("{line}: {e}");
         }
         *per_id.entry(f.id().raw()).or_default() += 1;

@@ -35,97 +35,12 @@ pub trait ControlLaw: Send + std::fmt::Debug {
     }
 }
 
-/// The laws, by the names `--controller` takes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum LawName {
-    /// Zero active force.
-    Passive,
-    /// Clipped continuous skyhook on variable dampers.
-    SemiActive,
-    /// Active skyhook.
-    Skyhook,
-    /// PID per channel.
-    Pid,
-    /// Sliding mode, saturation boundary layer.
-    SmcSat,
-    /// Sliding mode, tanh boundary layer.
-    SmcTanh,
-    /// LQR on the linear design model.
-    Lqr,
-    /// Adaptive neuro-fuzzy sliding mode (the paper's law).
-    Anfsmc,
-    /// ANFSMC with adaptation off.
-    AnfsmcFixed,
-}
+/// The laws: the heartbeat's `CONTROL_LAW` table, named on command lines and in config files
+/// by its labels in lower case with dashes (`semi-active`, `smc-sat`, `anfsmc-fixed`).
+pub use suspension_dbc::ControlLaw as LawName;
 
-impl LawName {
-    /// Every law, in table order.
-    pub const ALL: [LawName; 9] = [
-        LawName::Passive,
-        LawName::SemiActive,
-        LawName::Skyhook,
-        LawName::Pid,
-        LawName::SmcSat,
-        LawName::SmcTanh,
-        LawName::Lqr,
-        LawName::Anfsmc,
-        LawName::AnfsmcFixed,
-    ];
-
-    /// The name users type.
-    pub const fn as_str(self) -> &'static str {
-        match self {
-            LawName::Passive => "passive",
-            LawName::SemiActive => "semi-active",
-            LawName::Skyhook => "skyhook",
-            LawName::Pid => "pid",
-            LawName::SmcSat => "smc-sat",
-            LawName::SmcTanh => "smc-tanh",
-            LawName::Lqr => "lqr",
-            LawName::Anfsmc => "anfsmc",
-            LawName::AnfsmcFixed => "anfsmc-fixed",
-        }
-    }
-
-    /// The heartbeat's CONTROL_LAW value.
-    pub fn wire_value(self) -> suspension_dbc::ControlLaw {
-        use suspension_dbc::ControlLaw as W;
-        match self {
-            LawName::Passive => W::Passive,
-            LawName::SemiActive => W::SemiActive,
-            LawName::Skyhook => W::Skyhook,
-            LawName::Pid => W::Pid,
-            LawName::SmcSat => W::SmcSat,
-            LawName::SmcTanh => W::SmcTanh,
-            LawName::Lqr => W::Lqr,
-            LawName::Anfsmc => W::Anfsmc,
-            LawName::AnfsmcFixed => W::AnfsmcFixed,
-        }
-    }
-}
-
-impl std::fmt::Display for LawName {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
-
-/// An unknown law name.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown controller {0:?}; expected one of passive, semi-active, skyhook, pid, smc-sat, smc-tanh, lqr, anfsmc, anfsmc-fixed")]
-pub struct UnknownLaw(pub String);
-
-impl std::str::FromStr for LawName {
-    type Err = UnknownLaw;
-
-    fn from_str(s: &str) -> Result<Self, UnknownLaw> {
-        LawName::ALL
-            .iter()
-            .copied()
-            .find(|l| l.as_str() == s)
-            .ok_or_else(|| UnknownLaw(s.to_string()))
-    }
-}
+/// A name that is not a law.
+pub use suspension_dbc::UnknownValue as UnknownLaw;
 
 /// Builds a law for a vehicle at control period `dt`; active laws come saturated and
 /// rate-limited.

@@ -18,7 +18,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, SystemTime};
 
-use canbus::{BusError, BusSpec, CanFrame, Transport};
+use canbus::{BusError, BusEvent, BusSpec, CanFrame, Transport};
 use crossbeam_channel::{Receiver, RecvTimeoutError, Sender, TrySendError};
 use serde::Serialize;
 use suspension_dbc::e2e::E2eConfig;
@@ -29,6 +29,7 @@ use crate::frames::{FaultKind, Verdict};
 use crate::laws;
 use phase::PhaseLock;
 use stats::{percentiles, record, LoopStats, Percentiles};
+use suspension_dbc::{FrameGroup, Message};
 
 /// Why the daemon could not run.
 #[derive(Debug, thiserror::Error)]
@@ -100,7 +101,7 @@ pub struct Summary {
 
 #[derive(Debug, Clone, Copy)]
 struct Stamped {
-    frame: CanFrame,
+    event: BusEvent,
     stamp: SystemTime,
     /// Receive time on CLOCK_MONOTONIC, for phase alignment.
     mono_ns: u64,
@@ -123,28 +124,25 @@ fn receive_loop(
 ) {
     let mut last_error = String::new();
     let mut sensor_group_seen = false;
-    let sensor_ids: Vec<u16> = suspension_dbc::MESSAGES
-        .iter()
-        .filter(|m| m.group == suspension_dbc::FrameGroup::Sensor)
-        .map(|m| m.id)
-        .collect();
     while !stop.load(Ordering::Relaxed) {
         match rx.recv_timeout(Duration::from_millis(50)) {
             Ok(Some(r)) => {
-                if let Some(frame) = r.frame() {
-                    let id = frame.id().raw() as u16;
-                    if !sensor_group_seen && sensor_ids.contains(&id) {
-                        sensor_group_seen = true;
-                        let _ = telemetry.try_send(Telemetry::SensorGroupSeen(id));
+                if let (false, Some(frame)) = (sensor_group_seen, r.frame()) {
+                    if let Ok(m) = Message::from_frame(frame) {
+                        if m.spec().group == FrameGroup::Sensor {
+                            sensor_group_seen = true;
+                            let _ = telemetry.try_send(Telemetry::SensorGroupSeen(m.spec().id));
+                        }
                     }
-                    let stamped = Stamped {
-                        frame: *frame,
-                        stamp: r.kernel_timestamp.unwrap_or_else(SystemTime::now),
-                        mono_ns: clock::monotonic_ns(),
-                    };
-                    if let Err(TrySendError::Full(_)) = out.try_send(stamped) {
-                        dropped.fetch_add(1, Ordering::Relaxed);
-                    }
+                }
+                // Frames and error frames alike go to the loop: it counts and judges both.
+                let stamped = Stamped {
+                    event: r.event,
+                    stamp: r.kernel_timestamp.unwrap_or_else(SystemTime::now),
+                    mono_ns: clock::monotonic_ns(),
+                };
+                if let Err(TrySendError::Full(_)) = out.try_send(stamped) {
+                    dropped.fetch_add(1, Ordering::Relaxed);
                 }
             }
             Ok(None) => {}
@@ -202,10 +200,12 @@ fn send_all(tx: &mut dyn Transport, frames: &[CanFrame]) -> Result<(), BusError>
 }
 
 /// Runs the daemon until `signals.stop` is raised; `config_path` is re-read on SIGHUP.
+/// `on_ready` is called once the bus is open and the loop is about to start.
 pub fn run(
     config: Config,
     config_path: Option<PathBuf>,
     signals: Signals,
+    on_ready: impl FnOnce(),
 ) -> Result<Summary, RuntimeError> {
     config.validate()?;
     let law_name = config.law()?;
@@ -241,7 +241,7 @@ pub fn run(
         tracing::warn!("{w}");
     }
     tracing::info!(bus = %spec, controller = %law_name, rate_hz = rate, pacing = ?config.daemon.pacing, "running");
-    println!("ready");
+    on_ready();
 
     let mut stats = LoopStats::default();
     let mut set_stamp = SystemTime::now();
@@ -255,8 +255,7 @@ pub fn run(
     let mut deadline = clock::monotonic_ns() + period_ns;
     let handle =
         |stamped: Stamped, core: &mut ControllerCore, set_stamp: &mut (SystemTime, u64)| {
-            let f = stamped.frame;
-            if let Verdict::Complete(_) = core.on_frame(f.id().raw() as u16, f.data()) {
+            if let Verdict::Complete(_) = core.on_event(&stamped.event) {
                 *set_stamp = (stamped.stamp, stamped.mono_ns);
             }
         };

@@ -1,6 +1,7 @@
-//! suspd's configuration: one TOML file, parsed once into a validated, immutable struct.
-//! Every key is optional with a documented default; an unknown key or a bad value is an
-//! error naming it.
+//! suspd's configuration: one TOML file, parsed once and checked once into [`Settings`],
+//! the typed values the daemon runs with (bus, law, log format, real-time plan). `--check`
+//! and start-up call the same [`Config::check`]. Every key is optional with a documented
+//! default; an unknown key or a bad value is an error naming it.
 
 use serde::{Deserialize, Serialize};
 
@@ -123,6 +124,43 @@ pub struct Config {
     pub laws: LawConfig,
 }
 
+/// How log lines are written.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LogFormat {
+    /// Human-readable lines.
+    Text,
+    /// One JSON object per line.
+    Json,
+}
+
+/// The real-time options as the control thread will apply them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RealtimePlan {
+    /// SCHED_FIFO at this priority (1..=99); `None` keeps the default scheduler.
+    pub fifo_priority: Option<u8>,
+    /// mlockall(MCL_CURRENT | MCL_FUTURE).
+    pub lock_memory: bool,
+    /// Pin the control thread to this CPU, one this process may run on.
+    pub cpu: Option<usize>,
+    /// Timer slack, ns (0 leaves the kernel's).
+    pub timer_slack_ns: u64,
+}
+
+/// A checked configuration: the file as read, and the typed values taken from it.
+#[derive(Debug, Clone)]
+pub struct Settings {
+    /// The file's sections, every value within its range.
+    pub file: Config,
+    /// `daemon.bus`.
+    pub bus: canbus::BusSpec,
+    /// `daemon.controller`.
+    pub law: LawName,
+    /// `log.format`.
+    pub log_format: LogFormat,
+    /// `[realtime]`.
+    pub realtime: RealtimePlan,
+}
+
 /// A configuration that cannot be used.
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
@@ -190,7 +228,7 @@ impl Config {
     }
 
     /// The control law named by `daemon.controller`.
-    pub fn law(&self) -> Result<LawName, ConfigError> {
+    fn law(&self) -> Result<LawName, ConfigError> {
         self.daemon
             .controller
             .parse()
@@ -203,11 +241,13 @@ impl Config {
             })
     }
 
-    /// Checks every value.
-    pub fn validate(&self) -> Result<(), ConfigError> {
+    /// Checks every value and returns the typed settings; the first bad value is an error
+    /// naming its key.
+    pub fn check(self) -> Result<Settings, ConfigError> {
         let d = &self.daemon;
-        self.law()?;
-        d.bus
+        let law = self.law()?;
+        let bus = d
+            .bus
             .parse::<canbus::BusSpec>()
             .map_err(|e| invalid("daemon.bus", &d.bus, &e.to_string()))?;
         if !(d.control_rate_hz.is_finite()
@@ -220,6 +260,8 @@ impl Config {
                 "must lie in (0, 10000] Hz",
             ));
         }
+        // The phase lock settles on any share of the period (see runtime::phase); 0.9 keeps
+        // a tenth of it for the cycle's own work.
         if !(d.sensor_wait.is_finite() && d.sensor_wait > 0.0 && d.sensor_wait < 0.9) {
             return Err(invalid(
                 "daemon.sensor_wait",
@@ -248,24 +290,51 @@ impl Config {
                 "must lie in 1..=14",
             ));
         }
-        if self.realtime.priority > 99 {
-            return Err(invalid(
-                "realtime.priority",
-                self.realtime.priority,
-                "must lie in 0..=99",
-            ));
-        }
-        if !["text", "json"].contains(&self.log.format.as_str()) {
-            return Err(invalid(
-                "log.format",
-                &self.log.format,
-                "must be text or json",
-            ));
-        }
+        let realtime = self.realtime_plan()?;
+        let log_format = match self.log.format.as_str() {
+            "text" => LogFormat::Text,
+            "json" => LogFormat::Json,
+            other => return Err(invalid("log.format", other, "must be text or json")),
+        };
         self.vehicle
             .validate()
             .map_err(|(key, v)| invalid(&format!("vehicle.{key}"), v, "out of range"))?;
-        Ok(())
+        Ok(Settings {
+            file: self,
+            bus,
+            law,
+            log_format,
+            realtime,
+        })
+    }
+
+    fn realtime_plan(&self) -> Result<RealtimePlan, ConfigError> {
+        let r = &self.realtime;
+        let fifo_priority = match r.priority {
+            0 => None,
+            p @ 1..=99 => Some(p),
+            p => return Err(invalid("realtime.priority", p, "must lie in 0..=99")),
+        };
+        if let Some(cpu) = r.cpu {
+            let allowed = crate::runtime::realtime::allowed_cpus();
+            if !allowed.contains(&cpu) {
+                let list: Vec<String> = allowed.iter().map(usize::to_string).collect();
+                return Err(invalid(
+                    "realtime.cpu",
+                    cpu,
+                    &format!(
+                        "not a CPU this process may run on (allowed: {})",
+                        list.join(", ")
+                    ),
+                ));
+            }
+        }
+        Ok(RealtimePlan {
+            fifo_priority,
+            lock_memory: r.lock_memory,
+            cpu: r.cpu,
+            timer_slack_ns: r.timer_slack_ns,
+        })
     }
 }
 
@@ -275,8 +344,44 @@ mod tests {
 
     fn validated(text: &str) -> Result<(), String> {
         Config::from_toml(text, "test.toml")
-            .and_then(|c| c.validate())
+            .and_then(Config::check)
+            .map(|_| ())
             .map_err(|e| e.to_string())
+    }
+
+    #[test]
+    fn a_cpu_this_process_cannot_run_on_names_the_key() {
+        for bad in ["5000", "1024", "100000000"] {
+            let error = validated(&format!("[realtime]\ncpu = {bad}\n")).unwrap_err();
+            assert!(
+                error.contains("realtime.cpu") && error.contains("allowed"),
+                "{bad}: {error}"
+            );
+        }
+        let first = crate::runtime::realtime::allowed_cpus()[0];
+        assert_eq!(validated(&format!("[realtime]\ncpu = {first}\n")), Ok(()));
+    }
+
+    #[test]
+    fn typed_values_come_from_the_file() {
+        let settings = Config::from_toml(
+            "[daemon]\nbus = \"udp:127.0.0.1:1,127.0.0.1:2\"\ncontroller = \"smc-tanh\"\n[log]\nformat = \"json\"\n[realtime]\npriority = 80\n",
+            "test.toml",
+        )
+        .and_then(Config::check)
+        .unwrap();
+        assert_eq!(settings.law, LawName::SmcTanh);
+        assert_eq!(settings.log_format, LogFormat::Json);
+        assert_eq!(settings.realtime.fifo_priority, Some(80));
+        assert!(matches!(settings.bus, canbus::BusSpec::Udp(_)));
+        for (text, key) in [
+            ("[realtime]\npriority = 100\n", "realtime.priority"),
+            ("[log]\nformat = \"xml\"\n", "log.format"),
+            ("[daemon]\ncontroller = \"fuzzy\"\n", "daemon.controller"),
+        ] {
+            let error = validated(text).unwrap_err();
+            assert!(error.contains(key), "{text}: {error}");
+        }
     }
 
     #[test]

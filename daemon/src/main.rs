@@ -5,7 +5,7 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result};
 use clap::Parser;
-use suspd::config::{Config, Pacing};
+use suspd::config::{Config, LogFormat, Pacing, Settings};
 use suspd::runtime::{run, Signals};
 
 /// Active suspension controller: reads STATE frames from a CAN bus, runs a control law at a
@@ -40,15 +40,15 @@ struct Cli {
     check: bool,
 }
 
-fn init_logging(config: &Config) -> Result<()> {
+fn init_logging(settings: &Settings) -> Result<()> {
     use tracing_subscriber::filter::Targets;
     use tracing_subscriber::prelude::*;
-    let spec = std::env::var("SUSPD_LOG").unwrap_or_else(|_| config.log.filter.clone());
+    let spec = std::env::var("SUSPD_LOG").unwrap_or_else(|_| settings.file.log.filter.clone());
     let filter: Targets = spec
         .parse()
         .with_context(|| format!("log filter {spec:?}"))?;
     let registry = tracing_subscriber::registry().with(filter);
-    if config.log.format == "json" {
+    if settings.log_format == LogFormat::Json {
         registry
             .with(
                 tracing_subscriber::fmt::layer()
@@ -89,15 +89,15 @@ fn try_main() -> Result<()> {
     if cli.log_json {
         config.log.format = "json".into();
     }
-    config.validate()?;
+    let settings = config.check()?;
     if cli.check {
         println!("config ok");
         return Ok(());
     }
-    init_logging(&config)?;
+    init_logging(&settings)?;
     let signals = Signals::register().context("cannot register signal handlers")?;
     // The bench and service managers wait for this line on stdout.
-    let summary = run(config, cli.config.clone(), signals, || println!("ready"))?;
+    let summary = run(settings, cli.config.clone(), signals, || println!("ready"))?;
     if let Some(path) = &cli.stats {
         let json = serde_json::to_string_pretty(&summary)?;
         std::fs::write(path, json + "\n")

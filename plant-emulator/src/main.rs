@@ -47,7 +47,7 @@ enum Command {
     Modes {
         #[command(flatten)]
         car: CarArgs,
-        /// Print {"modes": [{"hz", "zeta", "label"}, ...]}.
+        /// Print {"modes": [{"hz", "zeta", "overdamped", "label"}, ...]}.
         #[arg(long)]
         json: bool,
     },
@@ -59,7 +59,8 @@ enum Command {
         /// Forward speed, m/s.
         #[arg(long, default_value_t = 20.0)]
         speed: f64,
-        /// Length, s (default: the profile's own: 24 s for paper-bumps, 60 s for iso8608).
+        /// Length, s, up to 86400 (default: the profile's own: 24 s for paper-bumps, 60 s for
+        /// iso8608, a CSV file's last time, 10 s otherwise).
         #[arg(long)]
         duration: Option<f64>,
         /// Random-road seed.
@@ -85,7 +86,8 @@ enum Command {
         /// Forward speed, m/s.
         #[arg(long, default_value_t = 20.0)]
         speed: f64,
-        /// Length, s (default: the profile's own).
+        /// Length, s, up to 86400 (default: the profile's own: 24 s for paper-bumps, 60 s
+        /// for iso8608, a CSV file's last time, 10 s otherwise).
         #[arg(long)]
         duration: Option<f64>,
         /// Random-road seed.
@@ -132,7 +134,8 @@ fn print_modes(car: &Car, json: bool) -> Result<()> {
     } else {
         writeln!(out, "{:>9}  {:>6}  mode", "Hz", "zeta")?;
         for m in &list {
-            writeln!(out, "{:>9.3}  {:>6.3}  {}", m.hz, m.zeta, m.label)?;
+            let marked = if m.overdamped { " (overdamped)" } else { "" };
+            writeln!(out, "{:>9.3}  {:>6.3}  {}{marked}", m.hz, m.zeta, m.label)?;
         }
     }
     Ok(())
@@ -171,7 +174,7 @@ fn try_main() -> Result<()> {
             csv,
             car,
         } => {
-            let duration = duration.unwrap_or_else(|| profile.default_duration());
+            let duration = profile.duration(duration)?;
             let drive = Drive {
                 speed,
                 duration,
@@ -197,7 +200,7 @@ fn try_main() -> Result<()> {
                 "--rate {rate} must lie in (0, 1000] Hz"
             );
             let car = car.car()?;
-            let duration = duration.unwrap_or_else(|| road.default_duration());
+            let duration = road.duration(duration)?;
             let g = &car.params().geometry;
             let built = road.build(
                 Drive {

@@ -189,11 +189,30 @@ fn create(dir: &Path, name: &str) -> anyhow::Result<std::io::BufWriter<std::fs::
     Ok(std::io::BufWriter::new(file))
 }
 
-fn percentile(sorted: &[f64], q: f64) -> f64 {
-    if sorted.is_empty() {
-        return 0.0;
+/// Set written to command received, ns, three significant digits.
+struct RoundTrips(Option<hdrhistogram::Histogram<u64>>);
+
+impl RoundTrips {
+    fn new() -> Self {
+        Self(hdrhistogram::Histogram::new(3).ok())
     }
-    sorted[((sorted.len() - 1) as f64 * q).round() as usize]
+
+    fn record(&mut self, elapsed: Duration) {
+        if let Some(h) = self.0.as_mut() {
+            let _ = h.record(u64::try_from(elapsed.as_nanos()).unwrap_or(u64::MAX));
+        }
+    }
+
+    fn p50_p99_max_us(&self) -> [f64; 3] {
+        match &self.0 {
+            Some(h) if !h.is_empty() => [
+                h.value_at_quantile(0.5) as f64 / 1e3,
+                h.value_at_quantile(0.99) as f64 / 1e3,
+                h.max() as f64 / 1e3,
+            ],
+            _ => [0.0; 3],
+        }
+    }
 }
 
 /// Runs the node until its road ends, or until `stop` is raised.
@@ -236,7 +255,8 @@ pub fn run(
         _ => None,
     };
     let start = Instant::now();
-    let mut round_trips = Vec::with_capacity(cycles as usize);
+    // A histogram, not a list: a day-long run keeps the same few kilobytes.
+    let mut round_trips = RoundTrips::new();
     let mut trips = Vec::new();
     let mut events: Vec<WatchdogEvent> = Vec::new();
     let mut resumed = Vec::new();
@@ -292,7 +312,7 @@ pub fn run(
                 let Some(f) = r.frame() else { continue };
                 log.line(f);
                 if let CommandVerdict::Command(_) = node.on_frame(f) {
-                    round_trips.push(sent_at.elapsed().as_secs_f64() * 1e6);
+                    round_trips.record(sent_at.elapsed());
                     awaiting = false;
                     break;
                 }
@@ -314,7 +334,7 @@ pub fn run(
                         resumed.push(t);
                     }
                     if awaiting {
-                        round_trips.push(sent_at.elapsed().as_secs_f64() * 1e6);
+                        round_trips.record(sent_at.elapsed());
                         awaiting = false;
                     }
                 }
@@ -370,7 +390,6 @@ pub fn run(
     if let Some(csv) = csv.as_mut() {
         csv.flush()?;
     }
-    round_trips.sort_by(f64::total_cmp);
     let summary = RunSummary {
         bus: config.bus.to_string(),
         lockstep: config.lockstep,
@@ -384,11 +403,7 @@ pub fn run(
         watchdog_events: events,
         commands_resumed: resumed,
         armed,
-        round_trip_us: [
-            percentile(&round_trips, 0.5),
-            percentile(&round_trips, 0.99),
-            round_trips.last().copied().unwrap_or(0.0),
-        ],
+        round_trip_us: round_trips.p50_p99_max_us(),
         metrics: node.metrics(),
     };
     if let Some(dir) = &config.out {

@@ -35,6 +35,66 @@ fn modes_json_lists_frequency_damping_and_label() {
 }
 
 #[test]
+fn modes_lists_overdamped_modes_marked() {
+    let dir = std::env::temp_dir().join(format!("plant-modes-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let stiff = dir.join("stiff.toml");
+    let text = plant_emulator::params::DEFAULT_CAR_TOML.replacen(
+        "damping = 2500.0",
+        "damping = 5000.0",
+        1,
+    );
+    assert_ne!(text, plant_emulator::params::DEFAULT_CAR_TOML);
+    std::fs::write(&stiff, text).unwrap();
+    let out = run(&["modes", "--json", "--params", stiff.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let modes = v["modes"].as_array().unwrap();
+    assert_eq!(modes.len(), 8, "{modes:?}");
+    let overdamped: Vec<_> = modes
+        .iter()
+        .filter(|m| m["overdamped"].as_bool().unwrap())
+        .collect();
+    assert!(!overdamped.is_empty(), "{modes:?}");
+    for m in &overdamped {
+        assert!(m["zeta"].as_f64().unwrap() >= 1.0, "{m}");
+    }
+    for m in modes.iter().filter(|m| !m["overdamped"].as_bool().unwrap()) {
+        assert!(m["zeta"].as_f64().unwrap() < 1.0, "{m}");
+    }
+    let table = run(&["modes", "--params", stiff.to_str().unwrap()]);
+    let table = String::from_utf8(table.stdout).unwrap();
+    assert_eq!(table.lines().count(), 1 + 8, "{table}");
+    assert_eq!(
+        table.matches("(overdamped)").count(),
+        overdamped.len(),
+        "{table}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_csv_road_runs_for_its_own_length() {
+    let dir = std::env::temp_dir().join(format!("plant-csv-road-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let road = dir.join("road.csv");
+    std::fs::write(&road, "t,left,right\n0,0,0\n0.5,0.01,0\n1.0,0,0\n").unwrap();
+    let out = run(&[
+        "run",
+        "--bus",
+        "udp:127.0.0.1:0,127.0.0.1:9",
+        "--road",
+        &format!("csv:{}", road.display()),
+        "--rate",
+        "100",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(summary["cycles"].as_u64(), Some(100), "{summary}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
 fn road_writes_a_csv_per_wheel_that_reads_back_as_a_profile() {
     let dir = std::env::temp_dir().join(format!("plant-road-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -124,11 +184,34 @@ fn bad_input_is_one_clear_line_and_a_failure_exit() {
             "simulation.plant_step = 0.01",
         ),
         (
+            "day-long duration exceeded".into(),
+            vec![
+                "run".into(),
+                "--bus".into(),
+                "udp:127.0.0.1:0,127.0.0.1:9".into(),
+                "--duration".into(),
+                "1e15".into(),
+            ],
+            "duration 1000000000000000 s must lie in (0, 86400] s",
+        ),
+        (
+            "csv road without a length".into(),
+            vec![
+                "run".into(),
+                "--bus".into(),
+                "udp:127.0.0.1:0,127.0.0.1:9".into(),
+                "--road".into(),
+                format!("csv:{}", dir.join("one-row.csv").display()),
+            ],
+            "no length to run; give --duration",
+        ),
+        (
             "missing key".into(),
             vec![default.replace("rattle_space = 0.15", "")],
             "missing field `rattle_space`",
         ),
     ];
+    std::fs::write(dir.join("one-row.csv"), "t,left,right\n0,0,0\n").unwrap();
     for (name, args, needle) in cases {
         let args: Vec<String> = if args.len() == 1 {
             let path = dir.join(format!("{}.toml", name.replace(' ', "-")));
@@ -154,6 +237,10 @@ fn bad_input_is_one_clear_line_and_a_failure_exit() {
         );
         assert!(err.contains(needle), "{name}: {err}");
         assert!(!err.contains("panicked"), "{name}: {err}");
+        if out.status.code() == Some(1) {
+            // Ours (clap's usage errors add a hint line).
+            assert_eq!(err.trim_end().lines().count(), 1, "{name}: {err}");
+        }
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }

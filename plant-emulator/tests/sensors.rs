@@ -78,7 +78,7 @@ fn sensor_frames_carry_the_sensors_within_one_resolution_step() {
         );
     };
     for f in &frames {
-        match Message::from_frame(&f).unwrap() {
+        match Message::from_frame(f).unwrap() {
             Message::SensorRideHeight(m) => {
                 close(
                     "deflection FL",

@@ -36,10 +36,16 @@ pub struct Bench {
 }
 
 impl Bench {
-    /// The default car, vehicle and gains at 500 Hz on a road.
-    pub fn new(road: RoadSpec, speed: f64, seed: u64, duration: Option<f64>) -> Self {
-        let duration = duration.unwrap_or_else(|| road.default_duration());
-        Bench {
+    /// The default car, vehicle and gains at 500 Hz on a road, for `duration` or the road's
+    /// own length.
+    pub fn new(
+        road: RoadSpec,
+        speed: f64,
+        seed: u64,
+        duration: Option<f64>,
+    ) -> Result<Self, plant_emulator::road::RoadError> {
+        let duration = road.duration(duration)?;
+        Ok(Bench {
             road,
             drive: Drive {
                 speed,
@@ -50,7 +56,7 @@ impl Bench {
             vehicle: Vehicle::default(),
             laws: LawConfig::default(),
             control_rate_hz: 500.0,
-        }
+        })
     }
 
     /// The run of one law.

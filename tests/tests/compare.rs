@@ -161,7 +161,8 @@ fn ten_minutes_of_adaptation_stay_finite_and_bounded() {
         20.0,
         1,
         Some(600.0),
-    );
+    )
+    .unwrap();
     let outcome = run(&bench.spec(LawName::Anfsmc), |_| {}).unwrap();
     assert_eq!(outcome.cycles, 300_000);
     assert_eq!(
@@ -174,7 +175,7 @@ fn ten_minutes_of_adaptation_stay_finite_and_bounded() {
 
 #[test]
 fn anfsmc_keeps_most_of_its_heave_reduction_on_changed_plants() {
-    let bench = Bench::new(RoadSpec::PaperBumps, 20.0, 1, None);
+    let bench = Bench::new(RoadSpec::PaperBumps, 20.0, 1, None).unwrap();
     let rows = robustness(&bench).unwrap();
     eprint!(
         "{}",

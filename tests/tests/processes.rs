@@ -40,7 +40,7 @@ fn spec(name: &str, lockstep: bool, duration: Option<f64>) -> HilRun {
 }
 
 fn in_process(duration: Option<f64>) -> serde_json::Value {
-    let bench = Bench::new(RoadSpec::PaperBumps, 20.0, 1, duration);
+    let bench = Bench::new(RoadSpec::PaperBumps, 20.0, 1, duration).unwrap();
     serde_json::to_value(
         hil::lockstep::run(&bench.spec(LawName::Anfsmc), |_| {})
             .unwrap()
@@ -142,7 +142,7 @@ fn sigterm_sends_a_zero_force_command_and_exits_within_100_ms() {
     let status = loop {
         while let Some(r) = chassis.recv_timeout(Duration::from_millis(1)).unwrap() {
             let f = r.frame().unwrap();
-            if let Ok(Message::SuspCmdCorners(c)) = Message::from_frame(&f) {
+            if let Ok(Message::SuspCmdCorners(c)) = Message::from_frame(f) {
                 assert_eq!(c.cmd_mode_value(), Some(CmdMode::Force));
                 last_corner_forces = Some([
                     c.cmd_force_fl(),
@@ -163,7 +163,7 @@ fn sigterm_sends_a_zero_force_command_and_exits_within_100_ms() {
     let took = signalled.elapsed();
     while let Some(r) = chassis.recv_timeout(Duration::from_millis(20)).unwrap() {
         let f = r.frame().unwrap();
-        if let Ok(Message::SuspCmdCorners(c)) = Message::from_frame(&f) {
+        if let Ok(Message::SuspCmdCorners(c)) = Message::from_frame(f) {
             last_corner_forces = Some([
                 c.cmd_force_fl(),
                 c.cmd_force_fr(),
@@ -217,7 +217,40 @@ fn bad_configurations_are_one_clear_line_and_a_failure() {
         ),
         (
             vec!["--controller".into(), "fuzzy".into(), "--check".into()],
-            "unknown controller \"fuzzy\"",
+            "daemon.controller = fuzzy: unknown controller",
+        ),
+        (
+            vec![
+                "--config".into(),
+                file("cpu.toml", "[realtime]\ncpu = 5000\n"),
+                "--check".into(),
+            ],
+            "realtime.cpu = 5000: not a CPU this process may run on",
+        ),
+        (
+            vec![
+                "--config".into(),
+                file("cpu-run.toml", "[realtime]\ncpu = 5000\n"),
+                "--bus".into(),
+                "udp:127.0.0.1:0,127.0.0.1:9".into(),
+            ],
+            "realtime.cpu = 5000",
+        ),
+        (
+            vec![
+                "--config".into(),
+                file("priority.toml", "[realtime]\npriority = 120\n"),
+                "--check".into(),
+            ],
+            "realtime.priority = 120",
+        ),
+        (
+            vec![
+                "--config".into(),
+                file("log.toml", "[log]\nformat = \"xml\"\n"),
+                "--check".into(),
+            ],
+            "log.format = xml",
         ),
         (vec!["--bus".into(), "vcan9".into()], "vcan9"),
         (
@@ -382,4 +415,30 @@ fn an_emulator_publishing_the_sensor_group_gets_a_clear_warning_not_control() {
         1,
         "warned once: {log}"
     );
+}
+
+#[test]
+fn hil_run_into_a_pipe_prints_at_most_one_progress_line_per_tenth() {
+    let _serial = serial();
+    let dir = out_dir("progress-pipe");
+    let out = Command::new(sibling_binaries().unwrap().join("hil"))
+        .args(["run", "--bus", "udp", "--duration", "3", "--out"])
+        .arg(&dir)
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(!err.contains('\r'), "redraws in a pipe: {err:?}");
+    let progress: Vec<&str> = err.lines().filter(|l| l.contains(" s of 3 s")).collect();
+    assert!(
+        (2..=11).contains(&progress.len()),
+        "{} progress lines: {err}",
+        progress.len()
+    );
+    let tenths: Vec<u32> = progress
+        .iter()
+        .map(|l| l.trim_start().split(' ').next().unwrap().parse().unwrap())
+        .collect();
+    assert!(tenths.windows(2).all(|w| w[0] < w[1]), "{tenths:?}");
 }

@@ -33,7 +33,7 @@ fn spec(name: &str, lockstep: bool, duration: f64) -> HilRun {
 }
 
 fn in_process(duration: f64) -> serde_json::Value {
-    let bench = Bench::new(RoadSpec::PaperBumps, 20.0, 1, Some(duration));
+    let bench = Bench::new(RoadSpec::PaperBumps, 20.0, 1, Some(duration)).unwrap();
     serde_json::to_value(
         hil::lockstep::run(&bench.spec(LawName::Anfsmc), |_| {})
             .unwrap()

@@ -293,7 +293,7 @@ fn cansend_frames_are_received_and_decoded() {
             .unwrap()
             .expect("the frame cansend wrote");
         let f = got.frame().unwrap();
-        let Message::StateBodyPos(decoded) = Message::from_frame(&f).unwrap() else {
+        let Message::StateBodyPos(decoded) = Message::from_frame(f).unwrap() else {
             panic!("wrong message")
         };
         assert_eq!(e2e.check(StateBodyPos::SPEC, decoded.bytes()), Ok(k as u8));

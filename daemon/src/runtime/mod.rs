@@ -23,7 +23,7 @@ use crossbeam_channel::{Receiver, RecvTimeoutError, Sender, TrySendError};
 use serde::Serialize;
 use suspension_dbc::e2e::E2eConfig;
 
-use crate::config::{Config, ConfigError, Pacing};
+use crate::config::{Config, ConfigError, Pacing, Settings};
 use crate::controller::{ControllerCore, CoreConfig, DaemonState};
 use crate::frames::{FaultKind, Verdict};
 use crate::laws;
@@ -202,20 +202,20 @@ fn send_all(tx: &mut dyn Transport, frames: &[CanFrame]) -> Result<(), BusError>
 /// Runs the daemon until `signals.stop` is raised; `config_path` is re-read on SIGHUP.
 /// `on_ready` is called once the bus is open and the loop is about to start.
 pub fn run(
-    config: Config,
+    settings: Settings,
     config_path: Option<PathBuf>,
     signals: Signals,
     on_ready: impl FnOnce(),
 ) -> Result<Summary, RuntimeError> {
-    config.validate()?;
-    let law_name = config.law()?;
+    let config = &settings.file;
+    let law_name = settings.law;
     let rate = config.daemon.control_rate_hz;
     let dt = 1.0 / rate;
-    let spec: BusSpec = config.daemon.bus.parse()?;
-    let rx = canbus::open(&spec)?;
+    let spec: &BusSpec = &settings.bus;
+    let rx = canbus::open(spec)?;
     let mut tx = rx.try_clone()?;
     let law = laws::build(law_name, &config.laws, &config.vehicle, dt)?;
-    let mut core = ControllerCore::new(law, core_config(&config));
+    let mut core = ControllerCore::new(law, core_config(config));
 
     let (frame_tx, frame_rx) = crossbeam_channel::bounded::<Stamped>(4096);
     let (telemetry_tx, telemetry_rx) = crossbeam_channel::bounded::<Telemetry>(256);
@@ -236,7 +236,7 @@ pub fn run(
         .spawn(move || telemetry_loop(telemetry_rx))
         .map_err(|e| RuntimeError::Thread("telemetry", e))?;
 
-    let warnings = realtime::apply(&config.realtime);
+    let warnings = realtime::apply(&settings.realtime);
     for w in &warnings {
         tracing::warn!("{w}");
     }
@@ -376,9 +376,8 @@ fn reload(path: &Option<PathBuf>, law: laws::LawName, dt: f64, core: &mut Contro
         tracing::warn!("SIGHUP: no config file to reload");
         return;
     };
-    let fresh = Config::from_file(path).and_then(|c| c.validate().map(|()| c));
-    match fresh {
-        Ok(c) => match laws::build(law, &c.laws, &c.vehicle, dt) {
+    match Config::from_file(path).and_then(Config::check) {
+        Ok(fresh) => match laws::build(law, &fresh.file.laws, &fresh.file.vehicle, dt) {
             Ok(new_law) => {
                 core.replace_law(new_law);
                 tracing::info!(path = %path.display(), "SIGHUP: law gains and vehicle reloaded");

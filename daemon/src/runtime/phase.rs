@@ -4,9 +4,11 @@
 //!
 //! The slack of a cycle is how long its set waited (deadline minus arrival). Every window of
 //! fresh sets, the schedule is moved so that their median slack equals the target offset:
-//! the median follows the sets' real phase and ignores the odd delayed one. A set that
-//! arrived just after the previous deadline has a slack near a whole period, so slacks are
-//! taken modulo the period into (-P/2, P/2] and a late set reads as late, not as early.
+//! the median follows the sets' real phase and ignores the odd delayed one. Slacks are taken
+//! modulo the period into the period centred on the target, (offset - P/2, offset + P/2]:
+//! a set that arrived just after the previous deadline reads as late, not as a whole
+//! period early, and a target anywhere in the period is a fixed point of the correction
+//! (wrapping into (-P/2, P/2] instead could never settle on a target past P/2).
 
 /// The phase tracker of one fixed-rate loop.
 #[derive(Debug, Clone)]
@@ -61,12 +63,13 @@ impl PhaseLock {
 
     fn wrapped(&self, slack: i64) -> i64 {
         let p = self.period_ns;
-        let r = slack.rem_euclid(p);
-        if r > p / 2 {
-            r - p
+        let from_target = (slack - self.offset_ns).rem_euclid(p);
+        let centred = if from_target > p / 2 {
+            from_target - p
         } else {
-            r
-        }
+            from_target
+        };
+        self.offset_ns + centred
     }
 }
 
@@ -80,7 +83,16 @@ mod tests {
     /// Runs a loop against sets sent every period at `phase` ns, each delayed by
     /// `delay(k)`; returns the slack of the last cycles.
     fn settle(initial_deadline: u64, phase: u64, delay: impl Fn(u64) -> u64) -> Vec<i64> {
-        let mut lock = PhaseLock::new(P, OFFSET, 25);
+        settle_at(OFFSET, initial_deadline, phase, delay)
+    }
+
+    fn settle_at(
+        offset: u64,
+        initial_deadline: u64,
+        phase: u64,
+        delay: impl Fn(u64) -> u64,
+    ) -> Vec<i64> {
+        let mut lock = PhaseLock::new(P, offset, 25);
         let mut deadline = initial_deadline;
         let mut slacks = Vec::new();
         let mut used = None;
@@ -121,6 +133,21 @@ mod tests {
                 slacks.iter().all(|s| (*s - OFFSET as i64).abs() <= 1),
                 "start {start}: {slacks:?}"
             );
+        }
+    }
+
+    #[test]
+    fn every_offset_suspd_accepts_settles_from_any_start() {
+        // daemon.sensor_wait is accepted in (0, 0.9) of the period.
+        for share in [0.01, 0.075, 0.3, 0.45, 0.5, 0.55, 0.7, 0.85, 0.89] {
+            let offset = (P as f64 * share) as u64;
+            for start in (0..P).step_by(211_001) {
+                let slacks = settle_at(offset, 10 * P + start, 333_000, |_| 0);
+                assert!(
+                    slacks.iter().all(|s| (*s - offset as i64).abs() <= 1),
+                    "sensor_wait {share}, start {start}: {slacks:?}"
+                );
+            }
         }
     }
 

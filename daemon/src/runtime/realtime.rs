@@ -1,58 +1,69 @@
 //! Real-time options for the control thread. Each one that the system does not permit is
 //! skipped with a warning, so the daemon still runs (with worse timing) on a desktop.
 
-use crate::config::RealtimeSection;
+use nix::sched::{sched_getaffinity, sched_setaffinity, CpuSet};
+use nix::sys::mman::{mlockall, MlockAllFlags};
+use nix::unistd::Pid;
 
-fn os_error() -> String {
-    std::io::Error::last_os_error().to_string()
+use crate::config::RealtimePlan;
+
+/// The CPUs this process may run on (its affinity mask), lowest first.
+pub fn allowed_cpus() -> Vec<usize> {
+    match sched_getaffinity(Pid::from_raw(0)) {
+        Ok(set) => (0..CpuSet::count())
+            .filter(|&cpu| set.is_set(cpu).unwrap_or(false))
+            .collect(),
+        Err(_) => Vec::new(),
+    }
 }
 
-/// Applies the options to the calling thread; returns the warnings.
-pub fn apply(options: &RealtimeSection) -> Vec<String> {
+fn set_fifo_priority(priority: u8) -> std::io::Result<()> {
+    // nix has no sched_setscheduler; the call is made directly.
+    let param = libc::sched_param {
+        sched_priority: i32::from(priority),
+    };
+    // SAFETY: pid 0 is the calling thread, and `param` is a live, initialised sched_param
+    // that the kernel only reads.
+    if unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) } == 0 {
+        Ok(())
+    } else {
+        Err(std::io::Error::last_os_error())
+    }
+}
+
+/// Applies the plan to the calling thread; returns the warnings.
+pub fn apply(plan: &RealtimePlan) -> Vec<String> {
     let mut warnings = Vec::new();
-    // SAFETY (all blocks): plain syscalls on the calling thread with valid arguments.
-    if options.timer_slack_ns > 0
-        && unsafe {
-            libc::prctl(
-                libc::PR_SET_TIMERSLACK,
-                options.timer_slack_ns as libc::c_ulong,
-                0,
-                0,
-                0,
-            )
-        } != 0
-    {
-        warnings.push(format!(
-            "timer slack {} ns not set: {}",
-            options.timer_slack_ns,
-            os_error()
-        ));
-    }
-    if options.lock_memory && unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } != 0 {
-        warnings.push(format!(
-            "mlockall failed: {} (needs CAP_IPC_LOCK or a higher RLIMIT_MEMLOCK)",
-            os_error()
-        ));
-    }
-    if let Some(cpu) = options.cpu {
-        let ok = unsafe {
-            let mut set: libc::cpu_set_t = std::mem::zeroed();
-            libc::CPU_SET(cpu, &mut set);
-            libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) == 0
-        };
-        if !ok {
-            warnings.push(format!("CPU affinity {cpu} not set: {}", os_error()));
+    if plan.timer_slack_ns > 0 {
+        if let Err(e) = nix::sys::prctl::set_timerslack(plan.timer_slack_ns as libc::c_ulong) {
+            warnings.push(format!(
+                "timer slack {} ns not set: {}",
+                plan.timer_slack_ns,
+                e.desc()
+            ));
         }
     }
-    if options.priority > 0 {
-        let param = libc::sched_param {
-            sched_priority: i32::from(options.priority),
-        };
-        if unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) } != 0 {
+    if plan.lock_memory {
+        if let Err(e) = mlockall(MlockAllFlags::MCL_CURRENT | MlockAllFlags::MCL_FUTURE) {
             warnings.push(format!(
-                "SCHED_FIFO priority {} not set: {} (needs CAP_SYS_NICE or rtprio)",
-                options.priority,
-                os_error()
+                "mlockall failed: {} (needs CAP_IPC_LOCK or a higher RLIMIT_MEMLOCK)",
+                e.desc()
+            ));
+        }
+    }
+    if let Some(cpu) = plan.cpu {
+        let mut set = CpuSet::new();
+        let pinned = set
+            .set(cpu)
+            .and_then(|()| sched_setaffinity(Pid::from_raw(0), &set));
+        if let Err(e) = pinned {
+            warnings.push(format!("CPU affinity {cpu} not set: {}", e.desc()));
+        }
+    }
+    if let Some(priority) = plan.fifo_priority {
+        if let Err(e) = set_fifo_priority(priority) {
+            warnings.push(format!(
+                "SCHED_FIFO priority {priority} not set: {e} (needs CAP_SYS_NICE or rtprio)"
             ));
         }
     }

@@ -185,13 +185,41 @@ impl std::fmt::Display for RoadSpec {
 
 impl RoadSpec {
     /// The run length a user expects of this profile, s.
-    pub fn default_duration(&self) -> f64 {
-        match self {
+    fn default_duration(&self) -> Result<f64, RoadError> {
+        Ok(match self {
             RoadSpec::PaperBumps => paper::DURATION,
             RoadSpec::Iso8608(_) => 60.0,
-            RoadSpec::Csv(_) => 0.0, // the file's own length
+            // The file's own length; the delay does not change it.
+            RoadSpec::Csv(path) => {
+                let end = csv::CsvRoad::load(path, 0.0)?.end_time();
+                if end <= 0.0 {
+                    return Err(RoadError::Csv {
+                        path: path.display().to_string(),
+                        what: format!(
+                            "its last row is at t = {end} s: no length to run; give --duration"
+                        ),
+                    });
+                }
+                end
+            }
             _ => 10.0,
+        })
+    }
+
+    /// The length of a drive: `given` when there is one, else the profile's own (24 s for
+    /// paper-bumps, 60 s for iso8608, a CSV file's last time, 10 s for the rest). At most
+    /// [`MAX_DURATION_S`].
+    pub fn duration(&self, given: Option<f64>) -> Result<f64, RoadError> {
+        let duration = match given {
+            Some(d) => d,
+            None => self.default_duration()?,
+        };
+        if !(duration.is_finite() && duration > 0.0 && duration <= MAX_DURATION_S) {
+            return Err(RoadError::BadDrive(format!(
+                "duration {duration} s must lie in (0, {MAX_DURATION_S}] s (24 h)"
+            )));
         }
+        Ok(duration)
     }
 
     /// Builds the road for a drive over a car with this wheelbase (a + b).
@@ -245,6 +273,9 @@ impl RoadSpec {
         })
     }
 }
+
+/// The longest drive, s: a day of soak testing.
+pub const MAX_DURATION_S: f64 = 86_400.0;
 
 /// Heights of the left and right tracks at the front axle as a function of time.
 pub trait TrackPair: Send + Sync + std::fmt::Debug {

@@ -1,7 +1,6 @@
 //! hil: the bench. `compare` runs every law on one road and writes Table I, JSON, plots and
 //! a robustness table.
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -11,6 +10,7 @@ use hil::compare::{
     robustness, robustness_markdown, run_all, table_json, table_markdown, Bench, LawResult,
 };
 use hil::plot::{line_plot, Series};
+use hil::progress::Progress;
 use plant_emulator::road::RoadSpec;
 use suspd::laws::LawName;
 
@@ -88,27 +88,6 @@ struct CompareArgs {
     controllers: Vec<LawName>,
 }
 
-fn progress_bar(label: &str, fraction: f64) {
-    use std::sync::atomic::{AtomicU32, Ordering};
-    // Redraw only when the percentage moves.
-    static SHOWN: AtomicU32 = AtomicU32::new(u32::MAX);
-    let percent = (100.0 * fraction.clamp(0.0, 1.0)).round() as u32;
-    if SHOWN.swap(percent, Ordering::Relaxed) == percent {
-        return;
-    }
-    let width = 30;
-    let filled = ((fraction.clamp(0.0, 1.0)) * width as f64).round() as usize;
-    let mut err = std::io::stderr().lock();
-    let _ = write!(
-        err,
-        "\r[{}{}] {:>3.0} % {label:<40}",
-        "#".repeat(filled),
-        ".".repeat(width - filled),
-        100.0 * fraction
-    );
-    let _ = err.flush();
-}
-
 fn write(path: &Path, text: &str) -> Result<()> {
     std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))
 }
@@ -158,7 +137,7 @@ fn compare(args: &CompareArgs) -> Result<()> {
         duration,
     } = &args.drive;
     let (out, speed) = (args.out.as_path(), *speed);
-    let mut bench = Bench::new(road.clone(), speed, *seed, *duration);
+    let mut bench = Bench::new(road.clone(), speed, *seed, *duration)?;
     if let Some(path) = &args.car {
         bench.car = plant_emulator::CarParams::from_file(path)?;
     }
@@ -183,8 +162,9 @@ fn compare(args: &CompareArgs) -> Result<()> {
         .collect();
     chosen.dedup();
     let total = chosen.len() as f64;
+    let mut progress = Progress::on_stderr();
     let results = run_all(&bench, &chosen, |law, done, f| {
-        progress_bar(law.as_str(), (done as f64 + f) / total)
+        progress.update(law.as_str(), (done as f64 + f) / total)
     })?;
     let name = road.to_string();
     write(
@@ -194,15 +174,15 @@ fn compare(args: &CompareArgs) -> Result<()> {
     let json = serde_json::to_string_pretty(&table_json(&name, &results))?;
     write(&out.join("table1.json"), &(json + "\n"))?;
     plots(out, &results)?;
+    progress.finish();
     if with_robustness {
-        progress_bar("robustness", 1.0);
+        eprintln!("robustness on changed cars");
         let rows = robustness(&bench)?;
         write(
             &out.join("robustness.md"),
             &robustness_markdown(&name, &rows),
         )?;
     }
-    eprintln!();
     println!(
         "wrote {}/table1.md, table1.json, seat/heave/pitch/roll.svg{}",
         out.display(),
@@ -229,10 +209,7 @@ fn hil_run(args: &RunArgs) -> Result<()> {
     };
     let bus = hil::hil_run::choose_bus(args.bus.as_deref())?;
     let described = bus.2.clone();
-    let duration = args
-        .drive
-        .duration
-        .unwrap_or_else(|| args.drive.road.default_duration());
+    let duration = args.drive.road.duration(args.drive.duration)?;
     eprintln!(
         "hil: {} on {} over `{}`, {} ({described})",
         args.controller,
@@ -244,15 +221,16 @@ fn hil_run(args: &RunArgs) -> Result<()> {
             "real time"
         }
     );
+    let mut progress = Progress::on_stderr();
     let report = hil::hil_run::run(&spec, bus, |elapsed| {
         if !args.lockstep && duration > 0.0 {
-            progress_bar(
-                &format!("{elapsed:.0} s of {duration:.0} s"),
+            progress.update(
+                &format!("{elapsed:.1} s of {duration:.0} s"),
                 elapsed / duration,
             );
         }
     })?;
-    eprintln!();
+    progress.finish();
     plots_from_csv(&args.out)?;
     let m = &report["metrics"];
     println!(

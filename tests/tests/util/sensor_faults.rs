@@ -51,7 +51,7 @@ impl Heard {
                 continue;
             };
             let Some(f) = r.frame() else { continue };
-            match Message::from_frame(&f) {
+            match Message::from_frame(f) {
                 Ok(Message::SuspdHeartbeat(hb)) => {
                     self.states.push(hb.suspd_state_value().unwrap())
                 }

@@ -96,6 +96,12 @@ impl Transport for InProcessPort {
         Ok(())
     }
 
+    fn send_fault(&mut self, fault: &CanFault) -> Result<(), BusError> {
+        self.hub.deliver(Some(self.port), BusEvent::Fault(*fault));
+        self.counters.sent.fetch_add(1, Ordering::Relaxed);
+        Ok(())
+    }
+
     fn recv_timeout(&mut self, timeout: Duration) -> Result<Option<Received>, BusError> {
         let deadline = std::time::Instant::now() + timeout;
         loop {

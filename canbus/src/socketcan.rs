@@ -130,6 +130,18 @@ impl Transport for SocketCanTransport {
         Ok(())
     }
 
+    fn send_fault(&mut self, fault: &CanFault) -> Result<(), BusError> {
+        let frame = socketcan::CanErrorFrame::new_error(fault.class_bits(), fault.data())
+            .map_err(|e| BusError::Unsupported(format!("error frame {fault:?}: {e}")))?;
+        self.socket
+            .write_frame(&socketcan::CanFrame::Error(frame))
+            .map_err(|e| map_io(&self.iface, "write", e))?;
+        self.stats
+            .sent
+            .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        Ok(())
+    }
+
     fn recv_timeout(&mut self, timeout: Duration) -> Result<Option<Received>, BusError> {
         let wanted = ReadMode::for_timeout(timeout);
         if self.read_mode != Some(wanted) {

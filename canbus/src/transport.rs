@@ -3,7 +3,7 @@
 use std::io;
 use std::time::Duration;
 
-use crate::frame::{CanFilter, CanFrame, Received};
+use crate::frame::{CanFault, CanFilter, CanFrame, Received};
 
 /// A bus I/O failure. CAN error frames are not errors: they arrive as
 /// [`crate::BusEvent::Fault`].
@@ -80,6 +80,11 @@ pub struct TransportStats {
 pub trait Transport: Send {
     /// Queues one frame for the bus.
     fn send(&mut self, frame: &CanFrame) -> Result<(), BusError>;
+
+    /// Writes an error frame, as a controller driver reports a bus fault (SocketCAN: a
+    /// CAN_ERR_FLAG frame on a raw socket; UDP: a cannelloni error frame). For bridges and
+    /// fault-injection tests; a controller never sends one.
+    fn send_fault(&mut self, fault: &CanFault) -> Result<(), BusError>;
 
     /// Pushes out frames a batching transport still holds.
     fn flush(&mut self) -> Result<(), BusError> {

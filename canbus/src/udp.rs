@@ -13,7 +13,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use crate::cannelloni::{self, Header, WireFrame, HEADER_LEN, MAX_CLASSIC_FRAME, MAX_PACKET};
-use crate::frame::{accepted_by, BusEvent, CanFilter, CanFrame, Received};
+use crate::frame::{accepted_by, BusEvent, CanFault, CanFilter, CanFrame, Received};
 use crate::transport::{BusError, ReadMode, Transport, TransportStats};
 
 /// Where to listen and where to send.
@@ -280,6 +280,15 @@ impl Transport for UdpTransport {
             self.send_packet()?;
         }
         Ok(())
+    }
+
+    fn send_fault(&mut self, fault: &CanFault) -> Result<(), BusError> {
+        if self.tx_packet.len() + MAX_CLASSIC_FRAME > MAX_PACKET {
+            self.send_packet()?;
+        }
+        cannelloni::push_frame(&mut self.tx_packet, &WireFrame::Fault(*fault));
+        self.tx_count += 1;
+        self.send_packet()
     }
 
     fn flush(&mut self) -> Result<(), BusError> {

@@ -15,6 +15,8 @@ use plant_emulator::road::RoadSpec;
 use suspd::laws::LawName;
 use suspension_dbc::{CmdMode, Message};
 
+#[path = "util/foreign_frames.rs"]
+mod foreign_frames;
 #[path = "util/sensor_faults.rs"]
 mod sensor_faults;
 use sensor_faults::start_suspd;
@@ -353,13 +355,17 @@ fn sigkill_trips_the_emulators_watchdog_and_a_restarted_suspd_takes_control_agai
 
 /// suspd on a fresh UDP pair, the test as the chassis on the other end; SIGTERM after.
 fn with_suspd_over_udp(scenario: impl FnOnce(&mut UdpTransport)) {
+    with_law_over_udp("anfsmc", scenario)
+}
+
+fn with_law_over_udp(law: &str, scenario: impl FnOnce(&mut UdpTransport)) {
     let _serial = serial();
     let (daemon_bus, peer_bus, _) = choose_bus(Some("udp")).unwrap();
     let canbus::BusSpec::Udp(peer) = peer_bus.parse().unwrap() else {
         panic!("{peer_bus} is not a UDP bus")
     };
     let mut chassis = UdpTransport::open(UdpConfig::new(peer.local, peer.peer)).unwrap();
-    let mut daemon = start_suspd(&daemon_bus, "anfsmc");
+    let mut daemon = start_suspd(&daemon_bus, law);
     scenario(&mut chassis);
     kill_term(&daemon);
     assert!(daemon.wait().unwrap().success());
@@ -441,4 +447,25 @@ fn hil_run_into_a_pipe_prints_at_most_one_progress_line_per_tenth() {
         .map(|l| l.trim_start().split(' ').next().unwrap().parse().unwrap())
         .collect();
     assert!(tenths.windows(2).all(|w| w[0] < w[1]), "{tenths:?}");
+}
+
+#[test]
+fn aliased_29_bit_and_remote_frames_over_udp_are_unknown_and_never_make_suspd_active() {
+    with_suspd_over_udp(|chassis| {
+        foreign_frames::aliases_alone_are_unknown_and_never_make_suspd_active(chassis)
+    });
+}
+
+#[test]
+fn aliased_frames_over_udp_never_displace_genuine_ones() {
+    with_law_over_udp("lqr", |chassis| {
+        foreign_frames::aliases_never_displace_genuine_frames(chassis)
+    });
+}
+
+#[test]
+fn error_frames_over_udp_are_counted_by_class_and_bus_off_means_failsafe() {
+    with_suspd_over_udp(|chassis| {
+        foreign_frames::error_frames_are_counted_by_class_and_bus_off_means_failsafe(chassis)
+    });
 }

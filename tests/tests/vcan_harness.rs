@@ -179,9 +179,19 @@ fn no_qemu_and_not_root_says_what_to_install() {
     let mut command = if not_root() {
         Command::new(harness())
     } else {
+        // `nobody` may not reach the checkout (a clone in a 0700 home or mktemp -d): it runs
+        // a copy of the harness from a directory anyone may read.
+        let copy = Path::new("/tmp").join(format!("vcan-harness-as-nobody-{}", std::process::id()));
+        std::fs::create_dir_all(copy.join("tests")).unwrap();
+        let script = copy.join("tests/vcan-harness");
+        std::fs::copy(harness(), &script).unwrap();
+        use std::os::unix::fs::PermissionsExt;
+        for path in [&copy, &copy.join("tests"), &script] {
+            std::fs::set_permissions(path, std::fs::Permissions::from_mode(0o755)).unwrap();
+        }
         let mut c = Command::new("setpriv");
         c.args(["--reuid=65534", "--regid=65534", "--clear-groups"])
-            .arg(harness());
+            .arg(script);
         c
     };
     let out = command
@@ -191,9 +201,12 @@ fn no_qemu_and_not_root_says_what_to_install() {
         .current_dir("/")
         .output()
         .unwrap();
+    let _ = std::fs::remove_dir_all(
+        Path::new("/tmp").join(format!("vcan-harness-as-nobody-{}", std::process::id())),
+    );
     let line = last_stderr_line(&out);
     eprintln!("{line}");
-    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(out.status.code(), Some(1), "{line}");
     assert!(
         line.contains("the VM needs: qemu-system-x86")
             && line.contains("apt-get install qemu-system-x86"),

@@ -13,6 +13,8 @@ use hil::hil_run::{choose_bus, kill_term, run, sibling_binaries, wait_with_limit
 use plant_emulator::road::RoadSpec;
 use suspd::laws::LawName;
 
+#[path = "util/foreign_frames.rs"]
+mod foreign_frames;
 #[path = "util/sensor_faults.rs"]
 mod sensor_faults;
 
@@ -115,8 +117,12 @@ fn real_time_on_vcan0_completes_with_a_report() {
 
 /// suspd on vcan0, the test as the chassis on its own socket; SIGTERM after.
 fn with_suspd_on_vcan0(scenario: impl FnOnce(&mut SocketCanTransport)) {
+    with_law_on_vcan0("anfsmc", scenario)
+}
+
+fn with_law_on_vcan0(law: &str, scenario: impl FnOnce(&mut SocketCanTransport)) {
     let mut chassis = SocketCanTransport::open("vcan0").unwrap();
-    let mut daemon = sensor_faults::start_suspd("vcan0", "anfsmc");
+    let mut daemon = sensor_faults::start_suspd("vcan0", law);
     scenario(&mut chassis);
     kill_term(&daemon);
     assert!(daemon.wait().unwrap().success());
@@ -149,6 +155,31 @@ fn no_valid_sensor_set_on_vcan0_for_three_cycles_means_failsafe() {
 fn failsafe_on_vcan0_returns_to_active_only_after_a_run_of_good_cycles() {
     with_suspd_on_vcan0(|chassis| {
         sensor_faults::active_again_only_after_a_run_of_good_cycles(chassis)
+    });
+}
+
+#[test]
+#[ignore = "needs a real vcan0: run through tests/vcan-harness (tests/run-all does)"]
+fn aliased_29_bit_and_remote_frames_on_vcan0_are_unknown_and_never_make_suspd_active() {
+    with_suspd_on_vcan0(|chassis| {
+        foreign_frames::aliases_alone_are_unknown_and_never_make_suspd_active(chassis)
+    });
+}
+
+#[test]
+#[ignore = "needs a real vcan0: run through tests/vcan-harness (tests/run-all does)"]
+fn aliased_frames_on_vcan0_never_displace_genuine_ones() {
+    with_law_on_vcan0("lqr", |chassis| {
+        foreign_frames::aliases_never_displace_genuine_frames(chassis)
+    });
+}
+
+#[test]
+#[ignore = "needs a real vcan0: run through tests/vcan-harness (tests/run-all does)"]
+fn error_frames_written_on_vcan0_are_counted_by_class_and_bus_off_means_failsafe() {
+    // The chassis socket writes CAN_ERR_FLAG frames, as a controller driver reports faults.
+    with_suspd_on_vcan0(|chassis| {
+        foreign_frames::error_frames_are_counted_by_class_and_bus_off_means_failsafe(chassis)
     });
 }
 

@@ -31,17 +31,26 @@ pub fn start_suspd_logging_to(bus: &str, law: &str, log: Stdio) -> Child {
     daemon
 }
 
-/// What the chassis side has heard from suspd: every heartbeat state in order and the latest
-/// count of each fault kind.
+/// What the chassis side has heard from suspd: every heartbeat state in order, the latest
+/// count of each fault kind, and the largest corner command.
 #[derive(Default)]
-struct Heard {
-    states: Vec<SuspdState>,
-    counts: BTreeMap<i64, f64>,
+pub struct Heard {
+    /// Heartbeat states, in order.
+    pub states: Vec<SuspdState>,
+    /// FAULT_KIND value to its latest count.
+    pub counts: BTreeMap<i64, f64>,
+    /// Largest |corner force| commanded, N.
+    pub peak_force: f64,
 }
 
 impl Heard {
+    /// The latest count of a fault kind, 0 if never heard.
+    pub fn count(&self, kind: suspension_dbc::FaultKind) -> f64 {
+        self.counts.get(&kind.raw()).copied().unwrap_or(0.0)
+    }
+
     /// Reads the bus for `span`.
-    fn listen(&mut self, bus: &mut dyn Transport, span: Duration) {
+    pub fn listen(&mut self, bus: &mut dyn Transport, span: Duration) {
         let until = Instant::now() + span;
         while Instant::now() < until {
             let Some(r) = bus
@@ -63,6 +72,19 @@ impl Heard {
                         .find(|s| s.mux_value == Some(kind as u64));
                     if let Some(s) = counter {
                         self.counts.insert(kind, s.value(fc.bytes()));
+                    }
+                }
+                Ok(Message::SuspCmdCorners(c)) => {
+                    for f in [
+                        c.cmd_force_fl(),
+                        c.cmd_force_fr(),
+                        c.cmd_force_rl(),
+                        c.cmd_force_rr(),
+                    ]
+                    .into_iter()
+                    .flatten()
+                    {
+                        self.peak_force = self.peak_force.max(f.abs());
                     }
                 }
                 _ => {}
@@ -192,8 +214,8 @@ impl<'a> Chassis<'a> {
 pub fn rejected_frames_are_counted_by_kind(bus: &mut dyn Transport, inject: Injector) {
     let mut chassis = Chassis::until_active(bus);
     chassis.inject_one_of_each_fault(inject);
-    // The counter frame goes round its eight kinds every 160 ms.
-    chassis.fall_silent(Duration::from_millis(300));
+    // The counter frame goes round its thirteen kinds every 260 ms.
+    chassis.fall_silent(Duration::from_millis(400));
     for (kind, name) in [
         (0, "BAD_CRC"),
         (1, "BAD_LENGTH"),

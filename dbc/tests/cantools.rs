@@ -5,64 +5,20 @@
 #![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::{Command, Stdio};
-use std::sync::OnceLock;
+
+#[path = "util/cantools_venv.rs"]
+mod cantools_venv;
+use cantools_venv::python;
 
 use suspension_dbc::e2e::protect;
 use suspension_dbc::{Message, MessageSpec, SignalSpec, MESSAGES};
 
-const CANTOOLS: &str = "cantools==45.1.0";
 const FRAMES_PER_MESSAGE: usize = 1000;
 
 fn manifest_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-/// The venv's python, created and filled on first use; every failure says what to do.
-fn python() -> &'static Path {
-    static PYTHON: OnceLock<PathBuf> = OnceLock::new();
-    PYTHON.get_or_init(|| {
-        let venv = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("cantools-45.1.0-venv");
-        let python = venv.join("bin/python");
-        let ready = |python: &Path| {
-            Command::new(python)
-                .args([
-                    "-c",
-                    "import cantools, sys; sys.exit(cantools.__version__ != '45.1.0')",
-                ])
-                .status()
-                .is_ok_and(|s| s.success())
-        };
-        if !ready(&python) {
-            let status = Command::new("python3")
-                .args(["-m", "venv", "--clear"])
-                .arg(&venv)
-                .status()
-                .expect("python3 not found: install python3 and python3-venv");
-            assert!(
-                status.success(),
-                "python3 -m venv failed: install python3-venv"
-            );
-            let status = Command::new(&python)
-                .args([
-                    "-m",
-                    "pip",
-                    "install",
-                    "--quiet",
-                    "--disable-pip-version-check",
-                    CANTOOLS,
-                ])
-                .status()
-                .expect("pip did not start");
-            assert!(
-                status.success(),
-                "pip install {CANTOOLS} failed (is PyPI reachable?)"
-            );
-            assert!(ready(&python), "{CANTOOLS} installed but does not import");
-        }
-        python
-    })
 }
 
 fn cantools(args: &[&str], stdin: Option<&str>) -> String {

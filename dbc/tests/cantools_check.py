@@ -4,6 +4,7 @@
   decode  < frames     decode JSON lines {"id","data","signals"} and compare the signals
   encode N SEED        print N random JSON lines per message, encoded by cantools
   candump LOG          decode every frame of a `candump -L` log, every signal in range
+  expect  < frames     decode JSON lines {"id","data","expected"} and check the named signals
 """
 import io
 import json
@@ -96,6 +97,20 @@ def candump(db, path):
     print(json.dumps({"frames": len(parsed), "per_message": per_message}))
 
 
+def expect(db):
+    checked = 0
+    for line in sys.stdin:
+        frame = json.loads(line)
+        message = db.get_message_by_frame_id(frame["id"])
+        decoded = message.decode(bytes.fromhex(frame["data"]), decode_choices=False, scaling=True)
+        for name, value in frame["expected"].items():
+            signal = message.get_signal_by_name(name)
+            if name not in decoded or abs(decoded[name] - value) > resolution(signal) * 0.5001:
+                sys.exit(f"{message.name}.{name} {frame['data']}: cantools {decoded.get(name)}, expected {value}")
+            checked += 1
+    print(f"cantools decoded {checked} signals to their expected values")
+
+
 if __name__ == "__main__":
     db = load()
     command = sys.argv[2]
@@ -105,6 +120,8 @@ if __name__ == "__main__":
         decode(db)
     elif command == "candump":
         candump(db, sys.argv[3])
+    elif command == "expect":
+        expect(db)
     elif command == "encode":
         encode(db, int(sys.argv[3]), int(sys.argv[4]))
     else:

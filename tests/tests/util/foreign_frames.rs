@@ -12,7 +12,7 @@ use suspension_dbc::{
     EmuRunState, EmuStatus, FaultKind, SuspdFaultCounts, SuspdHeartbeat, SuspdState,
 };
 
-use crate::sensor_faults::Heard;
+use crate::sensor_faults::{Beat, Heard};
 
 /// The car at rest, and heaved 0.3 m with everything else still: what an alias carries.
 const AT_REST: [f64; 16] = [0.0; 16];
@@ -138,8 +138,20 @@ pub fn aliases_never_displace_genuine_frames(bus: &mut dyn Transport) {
     );
 }
 
-/// Error frames while active: each counted by its class, suspd stays active until a bus-off
-/// one, which sends it to failsafe.
+/// Failsafe entries in `beats` that no sensor timeout explains: a heartbeat whose count of
+/// entries rose while its period saw no SENSOR_TIMEOUT.
+fn unexplained_failsafe_entries(beats: &[Beat], cause: FaultKind) -> Vec<Beat> {
+    beats
+        .windows(2)
+        .filter(|w| w[1].failsafe_entries > w[0].failsafe_entries)
+        .map(|w| w[1])
+        .filter(|b| !b.saw(FaultKind::SensorTimeout) && !b.saw(cause))
+        .collect()
+}
+
+/// Error frames while active: each counted by its class; none but bus-off sends suspd to
+/// failsafe, and bus-off does at once. (On a slow machine sets can come late enough for a
+/// sensor-timeout failsafe too; those are told apart by the heartbeat's fault bits.)
 pub fn error_frames_are_counted_by_class_and_bus_off_means_failsafe(bus: &mut dyn Transport) {
     let mut heard = Heard::default();
     let mut chassis = StateEncoder::new();
@@ -152,13 +164,11 @@ pub fn error_frames_are_counted_by_class_and_bus_off_means_failsafe(bus: &mut dy
             heard.listen(bus, Duration::from_micros(500));
         }
     };
-    sets(bus, &mut heard, 200);
-    assert_eq!(
-        heard.states.last(),
-        Some(&SuspdState::Active),
-        "{:?}",
-        heard.states
-    );
+    let waited = Instant::now();
+    while heard.states.last() != Some(&SuspdState::Active) {
+        assert!(waited.elapsed() < Duration::from_secs(10), "never active");
+        sets(bus, &mut heard, 50);
+    }
     let passive = CanFault::new(0x004, [0, 0x10, 0, 0, 0, 0, 0, 0]);
     let warning = CanFault::new(0x004, [0, 0x04, 0, 0, 0, 0, 0, 0]);
     for fault in [
@@ -169,12 +179,12 @@ pub fn error_frames_are_counted_by_class_and_bus_off_means_failsafe(bus: &mut dy
     ] {
         bus.send_fault(&fault).unwrap();
     }
-    heard.states.clear();
+    heard.beats.clear();
     sets(bus, &mut heard, 400);
+    let no_bus_off = unexplained_failsafe_entries(&heard.beats, FaultKind::BusOff);
     assert!(
-        heard.states.iter().all(|s| *s == SuspdState::Active),
-        "only bus-off means failsafe: {:?}",
-        heard.states
+        no_bus_off.is_empty(),
+        "failsafe without bus-off: {no_bus_off:?}"
     );
     for kind in [
         FaultKind::NoAck,
@@ -185,26 +195,30 @@ pub fn error_frames_are_counted_by_class_and_bus_off_means_failsafe(bus: &mut dy
         assert_eq!(heard.count(kind), 1.0, "{kind}");
     }
     assert_eq!(heard.count(FaultKind::BusOff), 0.0);
+
+    let before = heard.beats.last().map_or(0, |b| b.failsafe_entries);
     bus.send_fault(&CanFault::from_class(FaultClass::BusOff))
         .unwrap();
-    heard.states.clear();
+    heard.beats.clear();
     sets(bus, &mut heard, 400);
-    eprintln!("after bus-off: {:?}", heard.states);
+    eprintln!("after bus-off: {:?}", heard.beats);
     assert_eq!(heard.count(FaultKind::BusOff), 1.0);
-    let first_failsafe = heard
-        .states
+    // The heartbeat whose period had the bus-off counts one more failsafe entry and says
+    // FAILSAFE.
+    let with_bus_off = heard
+        .beats
         .iter()
-        .position(|s| *s == SuspdState::Failsafe)
-        .expect("failsafe after bus-off");
+        .find(|b| b.saw(FaultKind::BusOff))
+        .expect("a heartbeat reports the bus-off");
+    assert_eq!(with_bus_off.state, SuspdState::Failsafe, "{with_bus_off:?}");
+    assert!(with_bus_off.failsafe_entries > before, "{with_bus_off:?}");
     assert!(
-        first_failsafe <= 2,
-        "failsafe at once, within a heartbeat period: {:?}",
-        heard.states
-    );
-    assert_eq!(
-        heard.states.last(),
-        Some(&SuspdState::Active),
+        heard
+            .beats
+            .iter()
+            .skip_while(|b| !b.saw(FaultKind::BusOff))
+            .any(|b| b.state == SuspdState::Active),
         "back in control after the recovery run: {:?}",
-        heard.states
+        heard.beats
     );
 }

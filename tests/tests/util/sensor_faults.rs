@@ -41,6 +41,26 @@ pub struct Heard {
     pub counts: BTreeMap<i64, f64>,
     /// Largest |corner force| commanded, N.
     pub peak_force: f64,
+    /// Every heartbeat: state, failsafe entries so far, the fault kinds seen in its period.
+    pub beats: Vec<Beat>,
+}
+
+/// One heartbeat.
+#[derive(Debug, Clone, Copy)]
+pub struct Beat {
+    /// SUSPD_STATE.
+    pub state: SuspdState,
+    /// FAILSAFE_ENTRIES.
+    pub failsafe_entries: i64,
+    /// ACTIVE_FAULTS: bit n is FAULT_KIND n.
+    pub faults: i64,
+}
+
+impl Beat {
+    /// Whether this heartbeat's period saw a fault of this kind.
+    pub fn saw(&self, kind: suspension_dbc::FaultKind) -> bool {
+        self.faults >> kind.raw() & 1 == 1
+    }
 }
 
 impl Heard {
@@ -62,7 +82,13 @@ impl Heard {
             let Some(f) = r.frame() else { continue };
             match Message::from_frame(f) {
                 Ok(Message::SuspdHeartbeat(hb)) => {
-                    self.states.push(hb.suspd_state_value().unwrap())
+                    let state = hb.suspd_state_value().unwrap();
+                    self.states.push(state);
+                    self.beats.push(Beat {
+                        state,
+                        failsafe_entries: hb.failsafe_entries_raw(),
+                        faults: hb.active_faults_raw(),
+                    });
                 }
                 Ok(Message::SuspdFaultCounts(fc)) => {
                     let kind = fc.fault_kind_raw();

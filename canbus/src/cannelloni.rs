@@ -108,14 +108,16 @@ pub fn push_frame(out: &mut Vec<u8>, frame: &WireFrame) -> usize {
     out.len() - start
 }
 
-fn decode_can_id(word: u32, payload: &[u8], dlc: usize) -> WireFrame {
+/// The frame a `can_id` word and its bytes make; `None` when more than 8 bytes are given
+/// (the caller has refused those already).
+fn decode_can_id(word: u32, payload: &[u8], dlc: usize) -> Option<WireFrame> {
     if word & ERR_FLAG != 0 {
         let mut data = [0u8; 8];
-        data[..payload.len()].copy_from_slice(payload);
-        return WireFrame::Fault(CanFault::new(
+        data.get_mut(..payload.len())?.copy_from_slice(payload);
+        return Some(WireFrame::Fault(CanFault::new(
             word & !(ERR_FLAG | RTR_FLAG | EFF_FLAG),
             data,
-        ));
+        )));
     }
     let id = if word & EFF_FLAG != 0 {
         CanId::Extended(word & 0x1FFF_FFFF)
@@ -127,8 +129,7 @@ fn decode_can_id(word: u32, payload: &[u8], dlc: usize) -> WireFrame {
     } else {
         CanFrame::new(id, payload)
     };
-    // Lengths were checked against 8 before this point.
-    WireFrame::Classic(frame.unwrap_or_else(|_| unreachable!("length checked")))
+    frame.ok().map(WireFrame::Classic)
 }
 
 /// A whole packet holding `frames` (callers keep it within [`MAX_PACKET`]).
@@ -216,7 +217,11 @@ fn walk(
         };
         let payload = packet.get(at..at + carried).ok_or(truncated(index))?;
         at += carried;
-        on_frame(decode_can_id(word, payload, dlc));
+        let frame = decode_can_id(word, payload, dlc).ok_or(PacketError::BadLength {
+            index,
+            len: len_byte,
+        })?;
+        on_frame(frame);
     }
     if at != packet.len() {
         return Err(PacketError::Trailing(packet.len() - at));

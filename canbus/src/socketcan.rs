@@ -93,13 +93,14 @@ impl SocketCanTransport {
         built.ok_or_else(|| BusError::Unsupported(format!("frame {frame:?}")))
     }
 
-    fn from_socketcan(frame: &socketcan::CanFrame) -> BusEvent {
+    /// The event a kernel frame is; `None` for one this crate cannot represent.
+    fn from_socketcan(frame: &socketcan::CanFrame) -> Option<BusEvent> {
         match frame {
             socketcan::CanFrame::Error(e) => {
                 let mut data = [0u8; 8];
                 let bytes = e.data();
-                data[..bytes.len()].copy_from_slice(bytes);
-                BusEvent::Fault(CanFault::new(e.error_bits(), data))
+                data.get_mut(..bytes.len())?.copy_from_slice(bytes);
+                Some(BusEvent::Fault(CanFault::new(e.error_bits(), data)))
             }
             other => {
                 let id = match other.id() {
@@ -112,7 +113,7 @@ impl SocketCanTransport {
                     CanFrame::new(id, other.data())
                 };
                 // The kernel never hands out a classic frame above 8 bytes.
-                BusEvent::Frame(built.unwrap_or_else(|_| unreachable!("classic frame")))
+                built.ok().map(BusEvent::Frame)
             }
         }
     }
@@ -157,11 +158,14 @@ impl Transport for SocketCanTransport {
         }
         match self.socket.read_frame_with_timestamp() {
             Ok((frame, timestamp)) => {
+                let Some(event) = Self::from_socketcan(&frame) else {
+                    return Ok(None);
+                };
                 self.stats
                     .received
                     .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                 Ok(Some(Received {
-                    event: Self::from_socketcan(&frame),
+                    event,
                     kernel_timestamp: Some(timestamp),
                 }))
             }

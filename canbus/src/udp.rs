@@ -167,9 +167,11 @@ impl UdpTransport {
             return Ok(());
         }
         let seq_no = self.shared.tx_seq.fetch_add(1, Ordering::Relaxed);
-        let header: &mut [u8; HEADER_LEN] = (&mut self.tx_packet[..HEADER_LEN])
-            .try_into()
-            .unwrap_or_else(|_| unreachable!("the packet buffer starts with a header"));
+        let Some(header) = self.tx_packet.first_chunk_mut::<HEADER_LEN>() else {
+            return Err(BusError::Unsupported(
+                "the packet buffer lost its header".into(),
+            ));
+        };
         cannelloni::write_header(
             header,
             Header {

@@ -43,6 +43,9 @@ pub enum RuntimeError {
     /// The LQR design failed.
     #[error(transparent)]
     Law(#[from] laws::lqr::LqrDesignError),
+    /// The latency histograms could not be made.
+    #[error("latency histograms: {0}")]
+    Stats(#[from] hdrhistogram::CreationError),
     /// A thread could not start.
     #[error("cannot start the {0} thread: {1}")]
     Thread(&'static str, std::io::Error),
@@ -243,7 +246,7 @@ pub fn run(
     tracing::info!(bus = %spec, controller = %law_name, rate_hz = rate, pacing = ?config.daemon.pacing, "running");
     on_ready();
 
-    let mut stats = LoopStats::default();
+    let mut stats = LoopStats::new()?;
     let mut set_stamp = SystemTime::now();
     let mut set_mono_ns = 0u64;
     // The fixed-rate schedule follows the STATE sets' phase, so a cycle runs just after

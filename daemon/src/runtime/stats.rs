@@ -33,21 +33,21 @@ pub struct LoopStats {
     pub skipped: u64,
 }
 
-fn histogram() -> Histogram<u64> {
+fn histogram() -> Result<Histogram<u64>, hdrhistogram::CreationError> {
     // 1 ns .. 10 s at 3 significant digits: fixed size, so recording never allocates.
     Histogram::new_with_bounds(1, 10_000_000_000, 3)
-        .unwrap_or_else(|_| unreachable!("valid bounds"))
 }
 
-impl Default for LoopStats {
-    fn default() -> Self {
-        LoopStats {
-            wake: histogram(),
-            compute: histogram(),
-            sensor_to_actuator: histogram(),
+impl LoopStats {
+    /// Empty histograms.
+    pub fn new() -> Result<Self, hdrhistogram::CreationError> {
+        Ok(LoopStats {
+            wake: histogram()?,
+            compute: histogram()?,
+            sensor_to_actuator: histogram()?,
             overruns: 0,
             skipped: 0,
-        }
+        })
     }
 }
 

@@ -196,22 +196,26 @@ pub fn error_frames_are_counted_by_class_and_bus_off_means_failsafe(bus: &mut dy
     }
     assert_eq!(heard.count(FaultKind::BusOff), 0.0);
 
-    let before = heard.beats.last().map_or(0, |b| b.failsafe_entries);
+    let before = *heard.beats.last().expect("heartbeats heard");
     bus.send_fault(&CanFault::from_class(FaultClass::BusOff))
         .unwrap();
     heard.beats.clear();
     sets(bus, &mut heard, 400);
     eprintln!("after bus-off: {:?}", heard.beats);
     assert_eq!(heard.count(FaultKind::BusOff), 1.0);
-    // The heartbeat whose period had the bus-off counts one more failsafe entry and says
-    // FAILSAFE.
+    // The heartbeat whose period had the bus-off says FAILSAFE, with one more entry unless
+    // a sensor timeout had it in failsafe already.
     let with_bus_off = heard
         .beats
         .iter()
         .find(|b| b.saw(FaultKind::BusOff))
         .expect("a heartbeat reports the bus-off");
     assert_eq!(with_bus_off.state, SuspdState::Failsafe, "{with_bus_off:?}");
-    assert!(with_bus_off.failsafe_entries > before, "{with_bus_off:?}");
+    assert!(
+        with_bus_off.failsafe_entries > before.failsafe_entries
+            || before.state == SuspdState::Failsafe,
+        "{before:?} then {with_bus_off:?}"
+    );
     assert!(
         heard
             .beats

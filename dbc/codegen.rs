@@ -693,34 +693,42 @@ fn emit_dispatch(w: &mut String, messages: &[MessagePlan]) {
         w,
         "            id => Err(DecodeError::UnknownId(id)),\n        }}\n    }}"
     );
-    let _ = writeln!(w, "    /// Layout and E2E parameters of this message.");
-    let _ = writeln!(
+    emit_accessor(
         w,
-        "    pub fn spec(&self) -> &'static MessageSpec {{\n        match self {{"
+        messages,
+        "Layout and E2E parameters of this message.",
+        "spec(&self) -> &'static MessageSpec",
+        |ty| format!("Message::{ty}(_) => {ty}::SPEC"),
     );
+    emit_accessor(
+        w,
+        messages,
+        "The payload bytes.",
+        "bytes(&self) -> &[u8; 8]",
+        |ty| format!("Message::{ty}(m) => m.bytes()"),
+    );
+    emit_accessor(
+        w,
+        messages,
+        "The classic data frame carrying this message.",
+        "to_frame(&self) -> CanFrame",
+        |ty| format!("Message::{ty}(m) => m.to_frame()"),
+    );
+    let _ = writeln!(w, "}}");
+}
+
+/// One method of `Message` that matches on the variant: `arm(type)` is each arm.
+fn emit_accessor(
+    w: &mut String,
+    messages: &[MessagePlan],
+    doc: &str,
+    signature: &str,
+    arm: impl Fn(&str) -> String,
+) {
+    let _ = writeln!(w, "    /// {doc}");
+    let _ = writeln!(w, "    pub fn {signature} {{\n        match self {{");
     for m in messages {
-        let ty = camel(&m.name);
-        let _ = writeln!(w, "            Message::{ty}(_) => {ty}::SPEC,");
+        let _ = writeln!(w, "            {},", arm(&camel(&m.name)));
     }
     let _ = writeln!(w, "        }}\n    }}");
-    let _ = writeln!(w, "    /// The payload bytes.");
-    let _ = writeln!(
-        w,
-        "    pub fn bytes(&self) -> &[u8; 8] {{\n        match self {{"
-    );
-    for m in messages {
-        let ty = camel(&m.name);
-        let _ = writeln!(w, "            Message::{ty}(m) => m.bytes(),");
-    }
-    let _ = writeln!(w, "        }}\n    }}");
-    let _ = writeln!(w, "    /// The classic data frame carrying this message.");
-    let _ = writeln!(
-        w,
-        "    pub fn to_frame(&self) -> CanFrame {{\n        match self {{"
-    );
-    for m in messages {
-        let ty = camel(&m.name);
-        let _ = writeln!(w, "            Message::{ty}(m) => m.to_frame(),");
-    }
-    let _ = writeln!(w, "        }}\n    }}\n}}");
 }

@@ -369,15 +369,26 @@ fn error_frames_are_counted_by_class_and_bus_off_means_failsafe() {
     let mut chassis = Chassis::new();
     feed(&mut core, &chassis.set(0.01));
     assert_eq!(core.cycle(DT).state, DaemonState::Active);
-    let passive = CanFault::new(0x004, [0, 0x10, 0, 0, 0, 0, 0, 0]);
-    let warning = CanFault::new(0x004, [0, 0x04, 0, 0, 0, 0, 0, 0]);
-    for fault in [
-        CanFault::from_class(FaultClass::NoAck),
-        passive,
-        warning,
-        CanFault::from_class(FaultClass::Protocol),
-    ] {
+    // Controller status in data byte 1: TX error passive, then RX warning level.
+    let by_kind = [
+        (CanFault::from_class(FaultClass::NoAck), FaultKind::NoAck),
+        (
+            CanFault::new(0x004, [0, 0x20, 0, 0, 0, 0, 0, 0]),
+            FaultKind::ErrorPassive,
+        ),
+        (
+            CanFault::new(0x004, [0, 0x04, 0, 0, 0, 0, 0, 0]),
+            FaultKind::Controller,
+        ),
+        (
+            CanFault::from_class(FaultClass::Transceiver),
+            FaultKind::BusError,
+        ),
+    ];
+    for (fault, kind) in by_kind {
+        let before = core.faults().get(kind);
         core.on_event(&BusEvent::Fault(fault));
+        assert_eq!(core.faults().get(kind), before + 1, "{kind}");
     }
     feed(&mut core, &chassis.set(0.01));
     assert_eq!(

@@ -19,7 +19,7 @@ use crate::road::Road;
 pub const STEADY_HEARTBEATS: u32 = 5;
 
 /// What arming saw.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Armed {
     /// Time from the first published set to the steady run, s.
     pub waited_s: f64,

@@ -19,6 +19,7 @@ pub mod road;
 pub mod runtime;
 pub mod sensors;
 pub mod sim;
+pub mod states_csv;
 mod statics;
 pub mod wk;
 

@@ -148,15 +148,14 @@ fn write_road(spec: &RoadSpec, drive: Drive, rate: f64, path: &PathBuf, car: &Ca
     );
     let g = &car.params().geometry;
     let road = spec.build(drive, g.cg_to_front_axle + g.cg_to_rear_axle)?;
-    let file =
-        std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
-    let mut out = std::io::BufWriter::new(file);
-    writeln!(out, "t,fl,fr,rl,rr")?;
+    let mut out = csv::Writer::from_path(path)
+        .with_context(|| format!("cannot create {}", path.display()))?;
+    out.write_record(["t", "fl", "fr", "rl", "rr"])?;
     let samples = (drive.duration * rate).round() as u64;
     for k in 0..=samples {
         let t = k as f64 / rate;
         let [fl, fr, rl, rr] = road.heights(t);
-        writeln!(out, "{t},{fl},{fr},{rl},{rr}")?;
+        out.serialize((t, fl, fr, rl, rr))?;
     }
     out.flush()?;
     Ok(())

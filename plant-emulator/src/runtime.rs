@@ -9,13 +9,14 @@ use std::sync::Arc;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use canbus::{BusSpec, CanFrame};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::actuator::ActuatorCommand;
 use crate::arming::{arm, Armed};
 use crate::frames::CommandVerdict;
 use crate::metrics::Metrics;
 use crate::node::PlantNode;
+use crate::states_csv::{self, StateRow};
 
 /// How a run is set up.
 #[derive(Debug, Clone)]
@@ -34,8 +35,48 @@ pub struct RunConfig {
     pub arm_timeout: Option<f64>,
 }
 
+/// Why a run stopped short.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The bus failed.
+    #[error(transparent)]
+    Bus(#[from] canbus::BusError),
+    /// The controller never came steadily into control before the road.
+    #[error(transparent)]
+    Arm(#[from] crate::arming::ArmError),
+    /// `--arm-timeout` is not a positive number of seconds.
+    #[error("--arm-timeout {0} must be a positive number of seconds")]
+    BadArmTimeout(f64),
+    /// Lockstep: the controller stopped answering.
+    #[error("lockstep: no command for cycle {cycle} within {timeout:?}")]
+    NoCommand {
+        /// The cycle waited on.
+        cycle: u64,
+        /// How long.
+        timeout: Duration,
+    },
+    /// An output file could not be written.
+    #[error("cannot write {path}: {source}")]
+    Write {
+        /// The file or directory.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// A states.csv row could not be written.
+    #[error("states.csv: {0}")]
+    Csv(#[from] csv::Error),
+}
+
+fn write_error(path: &Path) -> impl FnOnce(std::io::Error) -> RunError + '_ {
+    move |source| RunError::Write {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
 /// What the run measured.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct RunSummary {
     /// Bus used.
     pub bus: String,
@@ -64,7 +105,7 @@ pub struct RunSummary {
 }
 
 /// One actuator watchdog trip.
-#[derive(Debug, Clone, Copy, Serialize)]
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
 pub struct WatchdogEvent {
     /// Last valid command, s.
     pub last_command: f64,
@@ -103,30 +144,6 @@ fn sleep_until(deadline: Instant) {
     }
 }
 
-/// One row of states.csv: time, the eight positions, the five device forces.
-fn write_csv_row(out: &mut impl Write, sim: &crate::sim::Simulation) {
-    let x = sim.state();
-    let f = sim.actuators().forces();
-    let _ = writeln!(
-        out,
-        "{:.4},{},{},{},{},{},{},{},{},{:.1},{:.1},{:.1},{:.1},{:.1}",
-        sim.time(),
-        x[0],
-        x[1],
-        x[2],
-        x[3],
-        x[4],
-        x[5],
-        x[6],
-        x[7],
-        f[0],
-        f[1],
-        f[2],
-        f[3],
-        f[4]
-    );
-}
-
 /// Real time: waits, the car at rest, until the controller is steadily in control
 /// ([`crate::arming`]); a scratch car on a flat road runs the step and CSV code meanwhile.
 fn arm_before_the_road(
@@ -135,24 +152,22 @@ fn arm_before_the_road(
     period: Duration,
     timeout_s: f64,
     log: &mut CanLog,
-) -> anyhow::Result<Armed> {
-    anyhow::ensure!(
-        timeout_s.is_finite() && timeout_s > 0.0,
-        "--arm-timeout {timeout_s} must be a positive number of seconds"
-    );
+) -> Result<Armed, RunError> {
+    if !(timeout_s.is_finite() && timeout_s > 0.0) {
+        return Err(RunError::BadArmTimeout(timeout_s));
+    }
     lock_memory();
     let steps = node.steps_per_cycle();
     let mut scratch =
         crate::sim::Simulation::new(node.sim().car().clone(), Box::new(crate::arming::Flat));
-    let mut row = Vec::new();
+    // The CSV code runs on a sink: the same path as the road's rows, nothing kept.
+    let mut rows = states_csv::writer(std::io::sink());
     let mut warm_up = || {
         scratch.command(ActuatorCommand::ZERO_FORCE);
         for _ in 0..steps {
             scratch.step();
         }
-        row.clear();
-        write_csv_row(&mut row, &scratch);
-        std::hint::black_box(&row);
+        let _ = rows.serialize(StateRow::of(&scratch));
     };
     let timeout = Duration::from_secs_f64(timeout_s);
     let armed = arm(
@@ -182,10 +197,9 @@ fn lock_memory() {
     }
 }
 
-fn create(dir: &Path, name: &str) -> anyhow::Result<std::io::BufWriter<std::fs::File>> {
+fn create(dir: &Path, name: &str) -> Result<std::io::BufWriter<std::fs::File>, RunError> {
     let path = dir.join(name);
-    let file = std::fs::File::create(&path)
-        .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", path.display()))?;
+    let file = std::fs::File::create(&path).map_err(write_error(&path))?;
     Ok(std::io::BufWriter::new(file))
 }
 
@@ -221,7 +235,7 @@ pub fn run(
     cycles: u64,
     config: &RunConfig,
     stop: Arc<AtomicBool>,
-) -> anyhow::Result<RunSummary> {
+) -> Result<RunSummary, RunError> {
     let mut bus = canbus::open(&config.bus)?;
     let iface = match &config.bus {
         BusSpec::SocketCan(name) => name.clone(),
@@ -229,10 +243,8 @@ pub fn run(
     };
     let (mut log, mut csv) = match &config.out {
         Some(dir) => {
-            std::fs::create_dir_all(dir)
-                .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", dir.display()))?;
-            let mut csv = create(dir, "states.csv")?;
-            writeln!(csv, "t,wheel_fl,wheel_fr,wheel_rl,wheel_rr,seat,heave,pitch,roll,force_fl,force_fr,force_rl,force_rr,force_seat")?;
+            std::fs::create_dir_all(dir).map_err(write_error(dir))?;
+            let csv = states_csv::writer(create(dir, "states.csv")?);
             (
                 CanLog {
                     out: Some(create(dir, "can.log")?),
@@ -302,10 +314,10 @@ pub fn run(
                             waited = Instant::now();
                             continue;
                         }
-                        anyhow::bail!(
-                            "lockstep: no command for cycle {cycle} within {:?}",
-                            config.command_timeout
-                        );
+                        return Err(RunError::NoCommand {
+                            cycle,
+                            timeout: config.command_timeout,
+                        });
                     }
                     continue;
                 };
@@ -377,18 +389,18 @@ pub fn run(
             }
         }
         if let Some(csv) = csv.as_mut() {
-            write_csv_row(csv, node.sim());
+            csv.serialize(StateRow::of(node.sim()))?;
         }
     }
     let status = node.status_frame(true);
     bus.send(&status)?;
     bus.flush()?;
     log.line(&status);
-    if let Some(out) = log.out.as_mut() {
-        out.flush()?;
+    if let (Some(out), Some(dir)) = (log.out.as_mut(), &config.out) {
+        out.flush().map_err(write_error(&dir.join("can.log")))?;
     }
-    if let Some(csv) = csv.as_mut() {
-        csv.flush()?;
+    if let (Some(csv), Some(dir)) = (csv.as_mut(), &config.out) {
+        csv.flush().map_err(write_error(&dir.join("states.csv")))?;
     }
     let summary = RunSummary {
         bus: config.bus.to_string(),
@@ -407,14 +419,16 @@ pub fn run(
         metrics: node.metrics(),
     };
     if let Some(dir) = &config.out {
-        std::fs::write(
-            dir.join("metrics.json"),
-            serde_json::to_string_pretty(&summary.metrics)? + "\n",
-        )?;
-        std::fs::write(
-            dir.join("emulator.json"),
-            serde_json::to_string_pretty(&summary)? + "\n",
-        )?;
+        write_json(&dir.join("metrics.json"), &summary.metrics)?;
+        write_json(&dir.join("emulator.json"), &summary)?;
     }
     Ok(summary)
+}
+
+fn write_json(path: &Path, value: &impl Serialize) -> Result<(), RunError> {
+    let text = serde_json::to_string_pretty(value).map_err(|e| RunError::Write {
+        path: path.to_path_buf(),
+        source: e.into(),
+    })?;
+    std::fs::write(path, text + "\n").map_err(write_error(path))
 }

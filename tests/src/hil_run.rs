@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+use crate::report::Report;
 use anyhow::{bail, Context, Result};
-use serde_json::{json, Value};
 
 /// What to run.
 #[derive(Debug, Clone)]
@@ -143,7 +143,7 @@ pub fn run(
     spec: &HilRun,
     bus: (String, String, String),
     mut progress: impl FnMut(f64),
-) -> Result<Value> {
+) -> Result<Report> {
     std::fs::create_dir_all(&spec.out)
         .with_context(|| format!("cannot create {}", spec.out.display()))?;
     let (suspd_bus, emulator_bus, described) = bus;
@@ -215,52 +215,21 @@ pub fn run(
             log.lines().last().unwrap_or_default()
         );
     }
-    let read = |name: &str| -> Result<Value> {
-        let path = spec.out.join(name);
-        Ok(serde_json::from_str(
-            &std::fs::read_to_string(&path)
-                .with_context(|| format!("cannot read {}", path.display()))?,
-        )?)
-    };
-    let suspd_stats = read("suspd.json")?;
-    let emulator = read("emulator.json")?;
-    // suspd counts over its whole life; the run is the road, after arming.
-    let before_road = |key: &str| emulator["armed"][key].as_u64().unwrap_or(0);
-    let during_road =
-        |total: &Value, key: &str| total.as_u64().map(|n| n.saturating_sub(before_road(key)));
-    let overruns = during_road(&suspd_stats["overruns"], "controller_overruns");
-    let failsafe_entries = during_road(
-        &suspd_stats["failsafe_entries"],
-        "controller_failsafe_entries",
+    fn read<T: serde::de::DeserializeOwned>(dir: &Path, name: &str) -> Result<T> {
+        let path = dir.join(name);
+        let text = std::fs::read_to_string(&path)
+            .with_context(|| format!("cannot read {}", path.display()))?;
+        serde_json::from_str(&text).with_context(|| format!("{}", path.display()))
+    }
+    let report = Report::of(
+        described,
+        spec.controller.clone(),
+        spec.road.clone(),
+        spec.lockstep,
+        started.elapsed().as_secs_f64(),
+        read(&spec.out, "suspd.json")?,
+        read(&spec.out, "emulator.json")?,
     );
-    let report = json!({
-        "bus": described,
-        "controller": spec.controller,
-        "road": spec.road,
-        "mode": if spec.lockstep { "lockstep" } else { "real time" },
-        "wall_seconds": started.elapsed().as_secs_f64(),
-        "metrics": emulator["metrics"],
-        "latency": {
-            "clocks": "wake_up and compute on CLOCK_MONOTONIC (suspd); sensor_to_actuator from the RX timestamp (kernel SO_TIMESTAMPNS on SocketCAN, receive time on UDP) to the write, CLOCK_REALTIME; emulator round trip on the emulator's monotonic clock",
-            "wake_up": suspd_stats["wake_up"],
-            "compute": suspd_stats["compute"],
-            "sensor_to_actuator": suspd_stats["sensor_to_actuator"],
-            "emulator_round_trip_us": { "p50": emulator["round_trip_us"][0], "p99": emulator["round_trip_us"][1], "max": emulator["round_trip_us"][2] },
-        },
-        "faults": {
-            "overruns": overruns,
-            "failsafe_entries": failsafe_entries,
-            "before_the_road": {
-                "armed_after_s": emulator["armed"]["waited_s"],
-                "overruns": emulator["armed"]["controller_overruns"],
-                "failsafe_entries": emulator["armed"]["controller_failsafe_entries"],
-            },
-            "rejected_by_kind": suspd_stats["faults"],
-            "commands_rejected_by_emulator": emulator["commands_rejected"],
-            "watchdog_trips_s": emulator["watchdog_trips"],
-            "realtime_warnings": suspd_stats["realtime_warnings"],
-        },
-    });
     std::fs::write(
         spec.out.join("report.json"),
         serde_json::to_string_pretty(&report)? + "\n",

@@ -2,6 +2,7 @@
 //!
 //! - [`lockstep`]: plant and controller exchanging real frames over the in-process bus.
 //! - [`compare`]: every law on one road: Table I, JSON, plots, robustness.
+//! - [`report`]: `report.json` of a `hil run`, typed.
 //! - [`progress`]: progress on stderr, a bar on a terminal and sparse lines in a pipe.
 //! - `bus-peer`: sends, receives or echoes numbered frames on any bus, printing a JSON
 //!   summary; the cross-process transport tests and the frame-latency anchor use it.
@@ -13,3 +14,4 @@ pub mod numbered;
 pub mod paper;
 pub mod plot;
 pub mod progress;
+pub mod report;

@@ -63,7 +63,9 @@ fn serial() -> std::sync::MutexGuard<'static, ()> {
 fn lockstep_between_processes_matches_the_in_process_loop_byte_for_byte() {
     let _serial = serial();
     let spec = spec("run-lockstep", true, None);
-    let report = run(&spec, choose_bus(Some("udp")).unwrap(), |_| {}).unwrap();
+    let report =
+        serde_json::to_value(run(&spec, choose_bus(Some("udp")).unwrap(), |_| {}).unwrap())
+            .unwrap();
     assert_eq!(report["mode"], "lockstep");
     assert!(report["bus"].as_str().unwrap().contains("UDP"));
     let ours = serde_json::to_string(&report["metrics"]).unwrap();
@@ -87,7 +89,9 @@ fn real_time_between_processes_without_a_failsafe_stays_within_5_percent_of_lock
     let _serial = serial();
     let spec = spec("run-realtime", false, Some(6.0));
     let started = Instant::now();
-    let report = run(&spec, choose_bus(Some("udp")).unwrap(), |_| {}).unwrap();
+    let report =
+        serde_json::to_value(run(&spec, choose_bus(Some("udp")).unwrap(), |_| {}).unwrap())
+            .unwrap();
     let wall = started.elapsed().as_secs_f64();
     assert!(
         (6.0..8.0).contains(&wall),

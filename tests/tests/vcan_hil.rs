@@ -47,10 +47,13 @@ fn in_process(duration: f64) -> serde_json::Value {
 #[test]
 #[ignore = "needs a real vcan0: run through tests/vcan-harness (tests/run-all does)"]
 fn lockstep_on_vcan0_matches_the_in_process_loop_byte_for_byte() {
-    let report = run(
-        &spec("vcan-lockstep", true, 6.0),
-        choose_bus(Some("vcan0")).unwrap(),
-        |_| {},
+    let report = serde_json::to_value(
+        run(
+            &spec("vcan-lockstep", true, 6.0),
+            choose_bus(Some("vcan0")).unwrap(),
+            |_| {},
+        )
+        .unwrap(),
     )
     .unwrap();
     assert_eq!(report["bus"], "SocketCAN vcan0");
@@ -74,10 +77,13 @@ fn lockstep_on_vcan0_matches_the_in_process_loop_byte_for_byte() {
 #[test]
 #[ignore = "needs a real vcan0: run through tests/vcan-harness (tests/run-all does)"]
 fn real_time_on_vcan0_completes_with_a_report() {
-    let report = run(
-        &spec("vcan-realtime", false, 4.0),
-        choose_bus(Some("vcan0")).unwrap(),
-        |_| {},
+    let report = serde_json::to_value(
+        run(
+            &spec("vcan-realtime", false, 4.0),
+            choose_bus(Some("vcan0")).unwrap(),
+            |_| {},
+        )
+        .unwrap(),
     )
     .unwrap();
     let reference = in_process(4.0);
@@ -250,7 +256,9 @@ fn can_utils_capture_a_run_both_decoders_read_it_and_canbusload_agrees_with_the_
     );
     let canbusload = can_utils("canbusload", &["vcan0@1000000"], &load);
     std::thread::sleep(std::time::Duration::from_millis(300)); // let both bind
-    let report = run(&run_spec, choose_bus(Some("vcan0")).unwrap(), |_| {}).unwrap();
+    let report =
+        serde_json::to_value(run(&run_spec, choose_bus(Some("vcan0")).unwrap(), |_| {}).unwrap())
+            .unwrap();
     finish(candump, "candump");
     interrupt(canbusload, "canbusload");
     eprintln!(

@@ -20,7 +20,7 @@ use std::time::{Duration, SystemTime};
 
 use canbus::{BusError, BusEvent, BusSpec, CanFrame, Transport};
 use crossbeam_channel::{Receiver, RecvTimeoutError, Sender, TrySendError};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use suspension_dbc::e2e::E2eConfig;
 
 use crate::config::{Config, ConfigError, Pacing, Settings};
@@ -76,7 +76,7 @@ impl Signals {
 }
 
 /// What the run did, for `--stats` and the bench's report.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Summary {
     /// Bus used.
     pub bus: String,

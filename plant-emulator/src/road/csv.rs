@@ -27,48 +27,46 @@ impl CsvRoad {
         Self::parse(&text, delay).map_err(err)
     }
 
-    /// Parses the text of a file.
+    /// Parses the text of a file (read with the `csv` crate: fields trimmed, blank lines
+    /// skipped; every error names its line).
     pub fn parse(text: &str, delay: f64) -> Result<Self, String> {
-        let mut lines = text
-            .lines()
-            .enumerate()
-            .filter(|(_, l)| !l.trim().is_empty());
-        let (_, header) = lines
-            .next()
-            .ok_or("empty file; expected a header t,fl,fr,rl,rr or t,left,right")?;
-        let names: Vec<String> = header
-            .split(',')
-            .map(|s| s.trim().to_ascii_lowercase())
-            .collect();
-        let per_track = match names
+        let mut reader = csv::ReaderBuilder::new()
+            .trim(csv::Trim::All)
+            .flexible(true)
+            .from_reader(text.as_bytes());
+        let names: Vec<String> = reader
+            .headers()
+            .map_err(|e| format!("line 1: {e}"))?
             .iter()
-            .map(String::as_str)
-            .collect::<Vec<_>>()
-            .as_slice()
-        {
+            .map(str::to_ascii_lowercase)
+            .collect();
+        let per_track = match names.iter().map(String::as_str).collect::<Vec<_>>()[..] {
+            [] | [""] => {
+                return Err("empty file; expected a header t,fl,fr,rl,rr or t,left,right".into())
+            }
             ["t", "fl", "fr", "rl", "rr"] => false,
             ["t", "left", "right"] => true,
             _ => {
                 return Err(format!(
-                    "line 1: header {header:?}; expected t,fl,fr,rl,rr or t,left,right"
+                    "line 1: header {:?}; expected t,fl,fr,rl,rr or t,left,right",
+                    names.join(",")
                 ))
             }
         };
         let mut times = Vec::new();
         let mut rows = Vec::new();
-        for (index, line) in lines {
-            let n = index + 1;
-            let fields: Result<Vec<f64>, String> = line
-                .split(',')
+        for record in reader.records() {
+            let record = record.map_err(|e| e.to_string())?;
+            let n = record.position().map_or(0, csv::Position::line);
+            let fields = record
+                .iter()
                 .map(|f| {
-                    f.trim()
-                        .parse::<f64>()
+                    f.parse::<f64>()
                         .ok()
                         .filter(|v| v.is_finite())
-                        .ok_or_else(|| format!("line {n}: {:?} is not a number", f.trim()))
+                        .ok_or_else(|| format!("line {n}: {f:?} is not a number"))
                 })
-                .collect();
-            let fields = fields?;
+                .collect::<Result<Vec<f64>, String>>()?;
             if fields.len() != names.len() {
                 return Err(format!(
                     "line {n}: {} fields, expected {}",

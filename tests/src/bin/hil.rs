@@ -232,59 +232,52 @@ fn hil_run(args: &RunArgs) -> Result<()> {
     })?;
     progress.finish();
     plots_from_csv(&args.out)?;
-    let m = &report["metrics"];
+    let m = &report.metrics;
     println!(
         "{} on {} ({}), {} in {:.1} s",
-        args.controller,
-        args.drive.road,
-        report["bus"].as_str().unwrap_or_default(),
-        report["mode"].as_str().unwrap_or_default(),
-        report["wall_seconds"].as_f64().unwrap_or_default()
+        args.controller, args.drive.road, report.bus, report.mode, report.wall_seconds
     );
     println!(
         "{:<6} {:>10} {:>10} {:>10}",
         "", "peak", "RMS disp", "RMS acc"
     );
-    for o in ["seat", "heave", "pitch", "roll"] {
-        let v = &m[o];
+    for (o, v) in [
+        ("seat", &m.seat),
+        ("heave", &m.heave),
+        ("pitch", &m.pitch),
+        ("roll", &m.roll),
+    ] {
         println!(
             "{o:<6} {:>10.4} {:>10.4} {:>10.4}",
-            v["peak_disp"].as_f64().unwrap_or_default(),
-            v["rms_disp"].as_f64().unwrap_or_default(),
-            v["rms_acc"].as_f64().unwrap_or_default()
+            v.peak_disp, v.rms_disp, v.rms_acc
         );
     }
     println!(
         "travel peak {:.4} m, peak force {:.0} N, seat Wk RMS {:.4} m/s²",
-        m["travel_peak"].as_f64().unwrap_or_default(),
-        m["force_peak"].as_f64().unwrap_or_default(),
-        m["seat_wk_rms"].as_f64().unwrap_or_default()
+        m.travel_peak, m.force_peak, m.seat_wk_rms
     );
-    let l = &report["latency"];
-    let show = |name: &str, v: &serde_json::Value| {
+    let l = &report.latency;
+    let show = |name: &str, v: &suspd::runtime::stats::Percentiles| {
         println!(
             "{name:<22} p50 {:>8.1} µs  p99 {:>8.1} µs  max {:>8.1} µs",
-            v["p50_us"].as_f64().unwrap_or_default(),
-            v["p99_us"].as_f64().unwrap_or_default(),
-            v["max_us"].as_f64().unwrap_or_default()
+            v.p50_us, v.p99_us, v.max_us
         );
     };
     if !args.lockstep {
-        show("loop wake-up", &l["wake_up"]);
+        show("loop wake-up", &l.wake_up);
     }
-    show("sensor-to-actuator", &l["sensor_to_actuator"]);
-    let f = &report["faults"];
+    show("sensor-to-actuator", &l.sensor_to_actuator);
+    let f = &report.faults;
     println!(
         "on the road: overruns {}, failsafe entries {}, watchdog trips {}",
-        f["overruns"],
-        f["failsafe_entries"],
-        f["watchdog_trips_s"].as_array().map_or(0, Vec::len)
+        f.overruns,
+        f.failsafe_entries,
+        f.watchdog_trips_s.len()
     );
-    let before = &f["before_the_road"];
-    if let Some(armed_after) = before["armed_after_s"].as_f64() {
+    if let Some(before) = &f.before_the_road {
         println!(
-            "before it: suspd steadily active after {armed_after:.2} s (overruns {}, failsafe entries {})",
-            before["overruns"], before["failsafe_entries"]
+            "before it: suspd steadily active after {:.2} s (overruns {}, failsafe entries {})",
+            before.armed_after_s, before.overruns, before.failsafe_entries
         );
     }
     println!(
@@ -296,23 +289,32 @@ fn hil_run(args: &RunArgs) -> Result<()> {
 
 /// Plots of this run's motion from its states.csv.
 fn plots_from_csv(dir: &Path) -> Result<()> {
-    let text = std::fs::read_to_string(dir.join("states.csv")).context("states.csv")?;
-    let mut columns: Vec<Vec<f64>> = vec![Vec::new(); 9];
-    for line in text.lines().skip(1) {
-        for (c, field) in columns.iter_mut().zip(line.split(',')) {
-            c.push(field.parse().unwrap_or(0.0));
-        }
-    }
-    for (name, axis, col) in [
-        ("seat", "seat displacement (m)", 5),
-        ("heave", "body heave (m)", 6),
-        ("pitch", "pitch angle (rad)", 7),
-        ("roll", "roll angle (rad)", 8),
-    ] {
+    let path = dir.join("states.csv");
+    let rows = plant_emulator::states_csv::read(&path)
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    let column = |f: fn(&plant_emulator::states_csv::StateRow) -> f64| -> Vec<f64> {
+        rows.iter().map(f).collect()
+    };
+    let t = column(|r| r.t);
+    let columns = [
+        column(|r| r.seat),
+        column(|r| r.heave),
+        column(|r| r.pitch),
+        column(|r| r.roll),
+    ];
+    for ((name, axis), y) in [
+        ("seat", "seat displacement (m)"),
+        ("heave", "body heave (m)"),
+        ("pitch", "pitch angle (rad)"),
+        ("roll", "roll angle (rad)"),
+    ]
+    .into_iter()
+    .zip(&columns)
+    {
         let series = [Series {
             label: "this run",
-            x: &columns[0],
-            y: &columns[col],
+            x: &t,
+            y,
         }];
         write(
             &dir.join(format!("{name}.svg")),

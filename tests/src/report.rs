@@ -1,0 +1,138 @@
+//! `report.json` of a `hil run`: what the two processes wrote (suspd's `--stats`, the
+//! emulator's `emulator.json`, read back as their own typed summaries), put together.
+
+use std::collections::BTreeMap;
+
+use plant_emulator::metrics::Metrics;
+use plant_emulator::runtime::RunSummary;
+use serde::{Deserialize, Serialize};
+use suspd::runtime::stats::Percentiles;
+use suspd::runtime::Summary;
+
+/// Which clock each latency figure is on.
+pub const CLOCKS: &str = "wake_up and compute on CLOCK_MONOTONIC (suspd); sensor_to_actuator from the RX timestamp (kernel SO_TIMESTAMPNS on SocketCAN, receive time on UDP) to the write, CLOCK_REALTIME; emulator round trip on the emulator's monotonic clock";
+
+/// A whole run.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Report {
+    /// The bus, described.
+    pub bus: String,
+    /// The law.
+    pub controller: String,
+    /// The road profile.
+    pub road: String,
+    /// `lockstep` or `real time`.
+    pub mode: String,
+    /// Wall time of the run, s.
+    pub wall_seconds: f64,
+    /// The emulator's performance indices.
+    pub metrics: Metrics,
+    /// Latency figures.
+    pub latency: Latency,
+    /// Faults on the road, and before it.
+    pub faults: Faults,
+}
+
+/// Latency figures of a run.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Latency {
+    /// [`CLOCKS`].
+    pub clocks: String,
+    /// suspd's loop wake-up minus deadline.
+    pub wake_up: Percentiles,
+    /// suspd's cycle start to commands written.
+    pub compute: Percentiles,
+    /// RX timestamp of the last set used to commands written.
+    pub sensor_to_actuator: Percentiles,
+    /// Set written to command received, at the emulator.
+    pub emulator_round_trip_us: RoundTrip,
+}
+
+/// The emulator's round trip, µs.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+pub struct RoundTrip {
+    /// Median.
+    pub p50: f64,
+    /// 99th percentile.
+    pub p99: f64,
+    /// Largest.
+    pub max: f64,
+}
+
+/// Faults of a run.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Faults {
+    /// suspd's overruns on the road (after arming).
+    pub overruns: u64,
+    /// suspd's failsafe entries on the road.
+    pub failsafe_entries: u64,
+    /// What arming saw; `None` in lockstep, which does not arm.
+    pub before_the_road: Option<BeforeTheRoad>,
+    /// suspd's rejections and timeouts by kind, over its whole run.
+    pub rejected_by_kind: BTreeMap<String, u64>,
+    /// COMMAND frames the emulator refused.
+    pub commands_rejected_by_emulator: u64,
+    /// Actuator watchdog trips, simulated s.
+    pub watchdog_trips_s: Vec<f64>,
+    /// Real-time options suspd could not apply.
+    pub realtime_warnings: Vec<String>,
+}
+
+/// Start-up, before the road.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+pub struct BeforeTheRoad {
+    /// suspd steadily active after this long, s.
+    pub armed_after_s: f64,
+    /// suspd's overruns before the road.
+    pub overruns: u64,
+    /// suspd's failsafe entries before the road.
+    pub failsafe_entries: u64,
+}
+
+impl Report {
+    /// The report of a run from both processes' summaries.
+    pub fn of(
+        bus: String,
+        controller: String,
+        road: String,
+        lockstep: bool,
+        wall_seconds: f64,
+        suspd: Summary,
+        emulator: RunSummary,
+    ) -> Self {
+        let armed = emulator.armed;
+        // suspd counts over its whole life; the run is the road, after arming.
+        let (overruns_before, failsafe_before) = armed.map_or((0, 0), |a| {
+            (a.controller_overruns, a.controller_failsafe_entries)
+        });
+        let [p50, p99, max] = emulator.round_trip_us;
+        Report {
+            bus,
+            controller,
+            road,
+            mode: if lockstep { "lockstep" } else { "real time" }.into(),
+            wall_seconds,
+            metrics: emulator.metrics,
+            latency: Latency {
+                clocks: CLOCKS.into(),
+                wake_up: suspd.wake_up,
+                compute: suspd.compute,
+                sensor_to_actuator: suspd.sensor_to_actuator,
+                emulator_round_trip_us: RoundTrip { p50, p99, max },
+            },
+            faults: Faults {
+                overruns: suspd.overruns.saturating_sub(overruns_before),
+                failsafe_entries: suspd.failsafe_entries.saturating_sub(failsafe_before),
+                before_the_road: armed.map(|a| BeforeTheRoad {
+                    armed_after_s: a.waited_s,
+                    overruns: a.controller_overruns,
+                    failsafe_entries: a.controller_failsafe_entries,
+                }),
+                rejected_by_kind: suspd.faults,
+                commands_rejected_by_emulator: emulator.commands_rejected,
+                watchdog_trips_s: emulator.watchdog_trips,
+                realtime_warnings: suspd.realtime_warnings,
+            },
+        }
+    }
+}

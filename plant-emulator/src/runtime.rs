@@ -188,11 +188,11 @@ fn arm_before_the_road(
 /// Locks every page in memory, so no page fault (of code run for the first time, or of a
 /// binary on a network file system) stalls the real-time loop; a warning when not allowed.
 fn lock_memory() {
-    // SAFETY: mlockall has no memory-safety preconditions.
-    if unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } != 0 {
+    use nix::sys::mman::{mlockall, MlockAllFlags};
+    if let Err(e) = mlockall(MlockAllFlags::MCL_CURRENT | MlockAllFlags::MCL_FUTURE) {
         eprintln!(
             "plant-emulator: warning: mlockall failed ({}); page faults may stall the loop",
-            std::io::Error::last_os_error()
+            e.desc()
         );
     }
 }

@@ -6,7 +6,60 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use crate::report::Report;
-use anyhow::{bail, Context, Result};
+
+/// Why a bench run could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum HilError {
+    /// The bus asked for does not parse.
+    #[error(transparent)]
+    Bus(#[from] canbus::BusError),
+    /// A file or directory could not be read or written, a process not started.
+    #[error("{what}: {source}")]
+    Io {
+        /// What was being done.
+        what: String,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// A binary the bench runs is missing.
+    #[error("{0} not found next to hil: build everything first (cargo build --release)")]
+    MissingBinary(PathBuf),
+    /// A process did not start, or ended badly; its log's last words.
+    #[error("{name} {what} ({status}): {log}")]
+    Process {
+        /// `suspd` or `plant-emulator`.
+        name: &'static str,
+        /// `did not start` or `failed`.
+        what: &'static str,
+        /// How it ended.
+        status: std::process::ExitStatus,
+        /// From its log.
+        log: String,
+    },
+    /// A process outlived its time and was killed.
+    #[error("process {pid} still running after {limit:?}; killed")]
+    Hung {
+        /// Its pid.
+        pid: u32,
+        /// The time it had.
+        limit: Duration,
+    },
+    /// A summary a process wrote does not read back.
+    #[error("{path}: {source}")]
+    Summary {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        source: serde_json::Error,
+    },
+}
+
+type Result<T, E = HilError> = std::result::Result<T, E>;
+
+fn io(what: impl Into<String>) -> impl FnOnce(std::io::Error) -> HilError {
+    let what = what.into();
+    move |source| HilError::Io { what, source }
+}
 
 /// What to run.
 #[derive(Debug, Clone)]
@@ -35,9 +88,12 @@ pub struct HilRun {
 /// Which bus the two processes share: (suspd's spec, the emulator's spec, a description).
 pub fn choose_bus(requested: Option<&str>) -> Result<(String, String, String)> {
     let udp = || -> Result<(String, String, String)> {
-        let a = std::net::UdpSocket::bind("127.0.0.1:0")?;
-        let b = std::net::UdpSocket::bind("127.0.0.1:0")?;
-        let (a, b) = (a.local_addr()?, b.local_addr()?);
+        let bind = || {
+            std::net::UdpSocket::bind("127.0.0.1:0")
+                .and_then(|s| s.local_addr())
+                .map_err(io("cannot take a loopback UDP port"))
+        };
+        let (a, b) = (bind()?, bind()?);
         Ok((
             format!("udp:{a},{b}"),
             format!("udp:{b},{a}"),
@@ -54,17 +110,17 @@ pub fn choose_bus(requested: Option<&str>) -> Result<(String, String, String)> {
             }
         }
         Some("udp") => udp(),
-        Some(spec) if spec.starts_with("udp:") => {
-            let parsed: canbus::BusSpec = spec.parse()?;
-            let canbus::BusSpec::Udp(c) = parsed else {
-                unreachable!("udp: prefix")
-            };
-            Ok((
+        Some(spec) if spec.starts_with("udp:") => match spec.parse()? {
+            canbus::BusSpec::Udp(c) => Ok((
                 spec.to_string(),
                 format!("udp:{},{}", c.peer, c.local),
                 format!("CAN over UDP ({spec})"),
-            ))
-        }
+            )),
+            other => Err(HilError::Bus(canbus::BusError::BadSpec {
+                spec: spec.to_string(),
+                reason: format!("reads as {other}, not a UDP pair"),
+            })),
+        },
         Some(iface) => {
             iface.parse::<canbus::BusSpec>()?;
             Ok((
@@ -87,8 +143,8 @@ fn vcan0_is_up() -> bool {
 
 /// Both binaries next to the running `hil`.
 pub fn sibling_binaries() -> Result<PathBuf> {
-    let exe = std::env::current_exe().context("where is hil?")?;
-    let dir = exe.parent().context("hil has no directory")?.to_path_buf();
+    let exe = std::env::current_exe().map_err(io("where is hil?"))?;
+    let dir = exe.parent().map(Path::to_path_buf).unwrap_or_default();
     // Integration tests run from target/<profile>/deps.
     let dir = if dir.ends_with("deps") {
         dir.parent().map(Path::to_path_buf).unwrap_or(dir)
@@ -97,20 +153,19 @@ pub fn sibling_binaries() -> Result<PathBuf> {
     };
     for name in ["suspd", "plant-emulator"] {
         if !dir.join(name).exists() {
-            bail!(
-                "{} not found next to hil: build everything first (cargo build --release)",
-                dir.join(name).display()
-            );
+            return Err(HilError::MissingBinary(dir.join(name)));
         }
     }
     Ok(dir)
 }
 
-/// Sends SIGTERM to a child process.
+/// Sends SIGTERM to a child process (one that has exited already is no error).
 pub fn kill_term(child: &Child) {
-    // SAFETY: signalling a child we started, by its pid.
-    unsafe {
-        libc::kill(child.id() as libc::pid_t, libc::SIGTERM);
+    if let Ok(pid) = i32::try_from(child.id()) {
+        let _ = nix::sys::signal::kill(
+            nix::unistd::Pid::from_raw(pid),
+            nix::sys::signal::Signal::SIGTERM,
+        );
     }
 }
 
@@ -118,15 +173,15 @@ pub fn kill_term(child: &Child) {
 pub fn wait_with_limit(child: &mut Child, limit: Duration) -> Result<std::process::ExitStatus> {
     let start = Instant::now();
     loop {
-        if let Some(status) = child.try_wait()? {
+        if let Some(status) = child.try_wait().map_err(io("cannot wait for a child"))? {
             return Ok(status);
         }
         if start.elapsed() > limit {
             let _ = child.kill();
-            bail!(
-                "process {} still running after {limit:?}; killed",
-                child.id()
-            );
+            return Err(HilError::Hung {
+                pid: child.id(),
+                limit,
+            });
         }
         std::thread::sleep(Duration::from_millis(5));
     }
@@ -134,7 +189,7 @@ pub fn wait_with_limit(child: &mut Child, limit: Duration) -> Result<std::proces
 
 fn log_file(dir: &Path, name: &str) -> Result<std::fs::File> {
     std::fs::File::create(dir.join(name))
-        .with_context(|| format!("cannot create {}", dir.join(name).display()))
+        .map_err(io(format!("cannot create {}", dir.join(name).display())))
 }
 
 /// Runs both processes on the bus `choose_bus` picked and writes `report.json`; `progress`
@@ -145,7 +200,7 @@ pub fn run(
     mut progress: impl FnMut(f64),
 ) -> Result<Report> {
     std::fs::create_dir_all(&spec.out)
-        .with_context(|| format!("cannot create {}", spec.out.display()))?;
+        .map_err(io(format!("cannot create {}", spec.out.display())))?;
     let (suspd_bus, emulator_bus, described) = bus;
     let mut suspd_cmd = Command::new(spec.bin_dir.join("suspd"));
     suspd_cmd
@@ -157,13 +212,22 @@ pub fn run(
     if spec.lockstep {
         suspd_cmd.arg("--frame-triggered");
     }
-    let mut suspd = suspd_cmd.spawn().context("cannot start suspd")?;
+    let mut suspd = suspd_cmd.spawn().map_err(io("cannot start suspd"))?;
     let mut ready = String::new();
-    BufReader::new(suspd.stdout.take().context("suspd stdout")?).read_line(&mut ready)?;
+    if let Some(stdout) = suspd.stdout.take() {
+        BufReader::new(stdout)
+            .read_line(&mut ready)
+            .map_err(io("suspd's stdout"))?;
+    }
     if ready.trim() != "ready" {
         let status = wait_with_limit(&mut suspd, Duration::from_secs(2))?;
         let log = std::fs::read_to_string(spec.out.join("suspd.log")).unwrap_or_default();
-        bail!("suspd did not start ({status}): {}", log.trim());
+        return Err(HilError::Process {
+            name: "suspd",
+            what: "did not start",
+            status,
+            log: log.trim().to_string(),
+        });
     }
     let mut emulator_cmd = Command::new(spec.bin_dir.join("plant-emulator"));
     emulator_cmd
@@ -194,9 +258,12 @@ pub fn run(
     let started = Instant::now();
     let mut emulator = emulator_cmd
         .spawn()
-        .context("cannot start plant-emulator")?;
+        .map_err(io("cannot start plant-emulator"))?;
     let emulator_status = loop {
-        if let Some(status) = emulator.try_wait()? {
+        if let Some(status) = emulator
+            .try_wait()
+            .map_err(io("cannot wait for plant-emulator"))?
+        {
             break status;
         }
         progress(started.elapsed().as_secs_f64());
@@ -206,20 +273,27 @@ pub fn run(
     let suspd_status = wait_with_limit(&mut suspd, Duration::from_secs(5))?;
     if !emulator_status.success() {
         let log = std::fs::read_to_string(spec.out.join("emulator.log")).unwrap_or_default();
-        bail!("plant-emulator failed ({emulator_status}): {}", log.trim());
+        return Err(HilError::Process {
+            name: "plant-emulator",
+            what: "failed",
+            status: emulator_status,
+            log: log.trim().to_string(),
+        });
     }
     if !suspd_status.success() {
         let log = std::fs::read_to_string(spec.out.join("suspd.log")).unwrap_or_default();
-        bail!(
-            "suspd failed ({suspd_status}): {}",
-            log.lines().last().unwrap_or_default()
-        );
+        return Err(HilError::Process {
+            name: "suspd",
+            what: "failed",
+            status: suspd_status,
+            log: log.lines().last().unwrap_or_default().to_string(),
+        });
     }
     fn read<T: serde::de::DeserializeOwned>(dir: &Path, name: &str) -> Result<T> {
         let path = dir.join(name);
         let text = std::fs::read_to_string(&path)
-            .with_context(|| format!("cannot read {}", path.display()))?;
-        serde_json::from_str(&text).with_context(|| format!("{}", path.display()))
+            .map_err(io(format!("cannot read {}", path.display())))?;
+        serde_json::from_str(&text).map_err(|source| HilError::Summary { path, source })
     }
     let report = Report::of(
         described,
@@ -230,9 +304,11 @@ pub fn run(
         read(&spec.out, "suspd.json")?,
         read(&spec.out, "emulator.json")?,
     );
-    std::fs::write(
-        spec.out.join("report.json"),
-        serde_json::to_string_pretty(&report)? + "\n",
-    )?;
+    let path = spec.out.join("report.json");
+    let text = serde_json::to_string_pretty(&report).map_err(|source| HilError::Summary {
+        path: path.clone(),
+        source,
+    })?;
+    std::fs::write(&path, text + "\n").map_err(io(format!("cannot write {}", path.display())))?;
     Ok(report)
 }

@@ -116,6 +116,8 @@ enum Telemetry {
     BusError(String),
     /// SENSOR-group frames are on the bus; this daemon reads the STATE group.
     SensorGroupSeen(u16),
+    /// A real-time option a thread could not apply.
+    Realtime(String),
 }
 
 fn receive_loop(
@@ -169,6 +171,7 @@ fn telemetry_loop(events: Receiver<Telemetry>) {
                 tracing::warn!(total, "control cycle overran its deadline")
             }
             Telemetry::BusError(e) => tracing::error!(error = %e, "bus receive"),
+            Telemetry::Realtime(warning) => tracing::warn!("{warning}"),
             Telemetry::SensorGroupSeen(id) => tracing::warn!(
                 id = format!("{id:#05x}"),
                 "SENSOR-group frames on the bus: this suspd reads the STATE group (start the emulator with --measurements state)"
@@ -229,9 +232,21 @@ pub fn run(
             Arc::clone(&dropped),
             telemetry_tx.clone(),
         );
+        let priority = settings.realtime.fifo_priority;
         std::thread::Builder::new()
             .name("suspd-rx".into())
-            .spawn(move || receive_loop(rx, frame_tx, stop, dropped, telemetry))
+            .spawn(move || {
+                // The receive thread is on the hot path too: the same SCHED_FIFO priority as
+                // the control thread, or a set waits behind ordinary work under load.
+                if let Some(p) = priority {
+                    if let Err(e) = realtime::set_fifo_priority(p) {
+                        let _ = telemetry.try_send(Telemetry::Realtime(format!(
+                            "receive thread: SCHED_FIFO priority {p} not set: {e}"
+                        )));
+                    }
+                }
+                receive_loop(rx, frame_tx, stop, dropped, telemetry)
+            })
             .map_err(|e| RuntimeError::Thread("receive", e))?
     };
     let telemetry = std::thread::Builder::new()

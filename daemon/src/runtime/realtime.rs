@@ -17,7 +17,8 @@ pub fn allowed_cpus() -> Vec<usize> {
     }
 }
 
-fn set_fifo_priority(priority: u8) -> std::io::Result<()> {
+/// Puts the calling thread at SCHED_FIFO `priority`.
+pub fn set_fifo_priority(priority: u8) -> std::io::Result<()> {
     // nix has no sched_setscheduler; the call is made directly.
     let param = libc::sched_param {
         sched_priority: i32::from(priority),

@@ -2,10 +2,10 @@
 //! cycle at a time, frames out. The runtime drives it; tests drive it cycle by cycle.
 //!
 //! States: waiting for sensors → active → failsafe → shutdown. The first complete valid
-//! STATE set makes it active. A CAN error frame reporting bus-off sends it to failsafe. When no complete valid set has arrived for
-//! `sensor_timeout_cycles` cycles it goes to failsafe (zero active force: the car rides on
-//! its passive suspension) and returns to active only after `recovery_cycles` consecutive
-//! cycles with a fresh valid set. Every rejected frame is counted by kind; the heartbeat and
+//! STATE set makes it active. When no complete valid set has arrived for
+//! `sensor_timeout_cycles` cycles, or a CAN error frame reports bus-off, it goes to failsafe
+//! (zero active force: the car rides on its passive suspension) and returns to active only
+//! after `recovery_cycles` consecutive cycles with a fresh valid set. Every rejected frame is counted by kind; the heartbeat and
 //! the fault-counter frame (one kind per frame, in rotation) go out every status period.
 
 use canbus::{BusEvent, CanFault, CanFrame};

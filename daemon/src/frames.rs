@@ -63,22 +63,20 @@ pub enum Verdict {
     Ignored,
 }
 
-/// Which STATE frame of the set a message is, and its fields folded into the measurement.
-fn fold_state(message: &Message, m: &mut Measurement) -> Option<usize> {
+/// A STATE message's fields folded into the measurement (other messages leave it as it is).
+fn fold_state(message: &Message, m: &mut Measurement) {
     match message {
         Message::StateBodyPos(f) => {
             m.heave = f.body_heave();
             m.pitch = f.body_pitch();
             m.roll = f.body_roll();
             m.seat = f.seat_heave();
-            Some(0)
         }
         Message::StateBodyVel(f) => {
             m.heave_rate = f.body_heave_rate();
             m.pitch_rate = f.body_pitch_rate();
             m.roll_rate = f.body_roll_rate();
             m.seat_rate = f.seat_heave_rate();
-            Some(1)
         }
         Message::StateWheelPos(f) => {
             m.wheel = [
@@ -87,7 +85,6 @@ fn fold_state(message: &Message, m: &mut Measurement) -> Option<usize> {
                 f.wheel_heave_rl(),
                 f.wheel_heave_rr(),
             ];
-            Some(2)
         }
         Message::StateWheelVel(f) => {
             m.wheel_rate = [
@@ -96,9 +93,8 @@ fn fold_state(message: &Message, m: &mut Measurement) -> Option<usize> {
                 f.wheel_heave_rate_rl(),
                 f.wheel_heave_rate_rr(),
             ];
-            Some(3)
         }
-        _ => None,
+        _ => {}
     }
 }
 
@@ -134,14 +130,6 @@ impl StateAssembler {
         self.counters = [None; 4];
     }
 
-    /// Checks one frame and folds it into the set.
-    pub fn accept(&mut self, frame: &CanFrame) -> Verdict {
-        match Message::from_frame(frame) {
-            Ok(message) => self.accept_message(&message),
-            Err(e) => Verdict::Rejected(decode_fault(&e)),
-        }
-    }
-
     /// Checks one decoded message (E2E, range) and folds it into the set.
     pub fn accept_message(&mut self, message: &Message) -> Verdict {
         let spec = message.spec();
@@ -152,9 +140,7 @@ impl StateAssembler {
             Ok(c) => c,
             Err(kind) => return Verdict::Rejected(kind),
         };
-        if fold_state(message, &mut self.current).is_none() {
-            return Verdict::Ignored;
-        }
+        fold_state(message, &mut self.current);
         self.counters[slot] = Some(counter);
         if self.counters.iter().all(|c| *c == Some(counter)) {
             self.counters = [None; 4];

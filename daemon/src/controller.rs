@@ -88,6 +88,15 @@ pub struct CycleOutput {
     pub fresh: bool,
 }
 
+/// What the law decided in a cycle, before it is encoded.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Decision {
+    /// The command.
+    pub command: Command,
+    /// Whether a fresh valid set was used.
+    pub fresh: bool,
+}
+
 /// The control core.
 #[derive(Debug)]
 pub struct ControllerCore {
@@ -285,8 +294,15 @@ impl ControllerCore {
         }
     }
 
-    /// One control cycle, `dt` seconds after the last.
+    /// One control cycle, `dt` seconds after the last: [`Self::decide`] then [`Self::emit`].
     pub fn cycle(&mut self, dt: f64) -> CycleOutput {
+        let decision = self.decide(dt);
+        self.emit(decision)
+    }
+
+    /// The first half of a cycle: the state machine moves on and the law runs (zero force
+    /// unless ACTIVE).
+    pub fn decide(&mut self, dt: f64) -> Decision {
         let fresh = self.fresh;
         self.advance_state();
         let command = match (self.state, self.latest) {
@@ -294,16 +310,22 @@ impl ControllerCore {
             _ => Command::ZERO_FORCE,
         };
         self.fresh = false;
-        let command_frames = self.encoder.encode(&command);
+        Decision { command, fresh }
+    }
+
+    /// The second half: the decision encoded into COMMAND frames, and the status frames on
+    /// status cycles.
+    pub fn emit(&mut self, decision: Decision) -> CycleOutput {
+        let command_frames = self.encoder.encode(&decision.command);
         let status_frames = (self.cycle % u64::from(self.config.status_period_cycles.max(1)) == 0)
             .then(|| self.status_frames());
         self.cycle += 1;
         CycleOutput {
-            command,
+            command: decision.command,
             command_frames,
             status_frames,
             state: self.state,
-            fresh,
+            fresh: decision.fresh,
         }
     }
 

@@ -8,6 +8,7 @@
 //! - [`vehicle`] and [`design_model`]: the controller's nominal model of the car.
 //! - [`frames`]: STATE frames in, COMMAND frames out, through the generated codec and E2E.
 
+pub mod alloc_count;
 pub mod bus_faults;
 pub mod config;
 pub mod controller;

@@ -5,8 +5,13 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result};
 use clap::Parser;
+use suspd::alloc_count::CountingAllocator;
 use suspd::config::{Config, LogFormat, Pacing, Settings};
 use suspd::runtime::{run, Signals};
+
+// Counts each thread's allocations, so the run reports the control thread's.
+#[global_allocator]
+static ALLOCATOR: CountingAllocator = CountingAllocator;
 
 /// Active suspension controller: reads STATE frames from a CAN bus, runs a control law at a
 /// fixed rate and writes actuator COMMAND frames.
@@ -35,6 +40,17 @@ struct Cli {
     /// Write the run's statistics (latency, faults) as JSON here on exit.
     #[arg(long, value_name = "FILE")]
     stats: Option<PathBuf>,
+    /// SCHED_FIFO priority (1..=99) of the receive and control threads (overrides
+    /// realtime.priority; 0 leaves the default scheduler). Needs CAP_SYS_NICE or an rtprio
+    /// limit; refused, it is a warning and the daemon runs on.
+    #[arg(long, value_name = "N", conflicts_with = "no_rt")]
+    priority: Option<u8>,
+    /// Lock all memory with mlockall (overrides realtime.lock_memory).
+    #[arg(long, conflicts_with = "no_rt")]
+    lock_memory: bool,
+    /// No real-time priority and no locked memory, whatever the configuration says.
+    #[arg(long)]
+    no_rt: bool,
     /// Check the configuration and exit.
     #[arg(long)]
     check: bool,
@@ -85,6 +101,16 @@ fn try_main() -> Result<()> {
     }
     if cli.frame_triggered {
         config.daemon.pacing = Pacing::FrameTriggered;
+    }
+    if let Some(priority) = cli.priority {
+        config.realtime.priority = priority;
+    }
+    if cli.lock_memory {
+        config.realtime.lock_memory = true;
+    }
+    if cli.no_rt {
+        config.realtime.priority = 0;
+        config.realtime.lock_memory = false;
     }
     if cli.log_json {
         config.log.format = "json".into();

@@ -111,6 +111,10 @@ enum Command {
         /// Directory for metrics.json, emulator.json, can.log (candump -L) and states.csv.
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
+        /// SCHED_FIFO priority (1..=99) of the cycle thread; refused, it is a warning and
+        /// the run goes on at the default scheduler.
+        #[arg(long, value_name = "N", value_parser = clap::value_parser!(u8).range(1..=99))]
+        priority: Option<u8>,
         #[command(flatten)]
         car: CarArgs,
     },
@@ -192,6 +196,7 @@ fn try_main() -> Result<()> {
             arm_timeout,
             measurements,
             out,
+            priority,
             car,
         } => {
             anyhow::ensure!(
@@ -235,6 +240,7 @@ fn try_main() -> Result<()> {
                 out,
                 command_timeout: std::time::Duration::from_millis(200),
                 arm_timeout,
+                fifo_priority: priority,
             };
             let summary = plant_emulator::runtime::run(node, cycles, &config, stop)?;
             println!("{}", serde_json::to_string(&summary)?);

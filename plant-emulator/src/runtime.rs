@@ -33,6 +33,8 @@ pub struct RunConfig {
     pub command_timeout: Duration,
     /// Real time: arm first ([`crate::arming`]), waiting at most this long, s.
     pub arm_timeout: Option<f64>,
+    /// SCHED_FIFO priority of the cycle thread.
+    pub fifo_priority: Option<u8>,
 }
 
 /// Why a run stopped short.
@@ -98,6 +100,8 @@ pub struct RunSummary {
     /// STATE set written to command received, µs (p50, p99, max), on the emulator's
     /// monotonic clock.
     pub round_trip_us: [f64; 3],
+    /// The SCHED_FIFO priority the cycle thread ran at, when one was asked for and granted.
+    pub fifo_priority: Option<u8>,
     /// What arming saw, when the run was armed.
     pub armed: Option<Armed>,
     /// Performance indices.
@@ -236,6 +240,13 @@ pub fn run(
     config: &RunConfig,
     stop: Arc<AtomicBool>,
 ) -> Result<RunSummary, RunError> {
+    let fifo_priority = config.fifo_priority.and_then(|p| match canbus::rt::set_fifo_priority(p) {
+        Ok(()) => Some(p),
+        Err(e) => {
+            eprintln!("plant-emulator: warning: SCHED_FIFO priority {p} not set ({e}); running at the default scheduler");
+            None
+        }
+    });
     let mut bus = canbus::open(&config.bus)?;
     let iface = match &config.bus {
         BusSpec::SocketCan(name) => name.clone(),
@@ -414,6 +425,7 @@ pub fn run(
         watchdog_trips: trips,
         watchdog_events: events,
         commands_resumed: resumed,
+        fifo_priority,
         armed,
         round_trip_us: round_trips.p50_p99_max_us(),
         metrics: node.metrics(),

@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+use crate::realtime::RealtimePlan;
 use crate::report::Report;
 
 /// Why a bench run could not be made.
@@ -83,6 +84,8 @@ pub struct HilRun {
     pub out: PathBuf,
     /// Directory holding the `suspd` and `plant-emulator` binaries.
     pub bin_dir: PathBuf,
+    /// Scheduling of both processes.
+    pub realtime: RealtimePlan,
 }
 
 /// Which bus the two processes share: (suspd's spec, the emulator's spec, a description).
@@ -205,6 +208,7 @@ pub fn run(
     let mut suspd_cmd = Command::new(spec.bin_dir.join("suspd"));
     suspd_cmd
         .args(["--bus", &suspd_bus, "--controller", &spec.controller])
+        .args(spec.realtime.suspd_args())
         .arg("--stats")
         .arg(spec.out.join("suspd.json"))
         .stdout(Stdio::piped())
@@ -242,6 +246,7 @@ pub fn run(
             "--seed",
             &spec.seed.to_string(),
         ])
+        .args(spec.realtime.emulator_args())
         .arg("--out")
         .arg(&spec.out)
         .stdout(Stdio::null())
@@ -296,10 +301,8 @@ pub fn run(
         serde_json::from_str(&text).map_err(|source| HilError::Summary { path, source })
     }
     let report = Report::of(
+        spec,
         described,
-        spec.controller.clone(),
-        spec.road.clone(),
-        spec.lockstep,
         started.elapsed().as_secs_f64(),
         read(&spec.out, "suspd.json")?,
         read(&spec.out, "emulator.json")?,

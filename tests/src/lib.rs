@@ -2,6 +2,7 @@
 //!
 //! - [`lockstep`]: plant and controller exchanging real frames over the in-process bus.
 //! - [`compare`]: every law on one road: Table I, JSON, plots, robustness.
+//! - [`realtime`]: the SCHED_FIFO priorities the bench's processes run at.
 //! - [`report`]: `report.json` of a `hil run`, typed.
 //! - [`progress`]: progress on stderr, a bar on a terminal and sparse lines in a pipe.
 //! - `bus-peer`: sends, receives or echoes numbered frames on any bus, printing a JSON
@@ -14,4 +15,5 @@ pub mod numbered;
 pub mod paper;
 pub mod plot;
 pub mod progress;
+pub mod realtime;
 pub mod report;

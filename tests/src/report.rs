@@ -6,7 +6,10 @@ use std::collections::BTreeMap;
 use plant_emulator::metrics::Metrics;
 use plant_emulator::runtime::RunSummary;
 use serde::{Deserialize, Serialize};
-use suspd::runtime::stats::Percentiles;
+use suspd::runtime::stats::{ComputeSplit, Percentiles};
+
+use crate::hil_run::HilRun;
+use crate::realtime::RealtimePlan;
 use suspd::runtime::Summary;
 
 /// Which clock each latency figure is on.
@@ -31,6 +34,32 @@ pub struct Report {
     pub latency: Latency,
     /// Faults on the road, and before it.
     pub faults: Faults,
+    /// The scheduling asked for, and what each process got.
+    pub realtime: Realtime,
+    /// suspd's memory and allocations.
+    pub memory: Memory,
+}
+
+/// Scheduling of a run.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Realtime {
+    /// What the bench asked for.
+    pub plan: RealtimePlan,
+    /// suspd's hot threads' SCHED_FIFO priority, as its summary states.
+    pub suspd_priority: Option<u8>,
+    /// The emulator's cycle thread's, where granted.
+    pub emulator_priority: Option<u8>,
+}
+
+/// suspd's memory figures.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+pub struct Memory {
+    /// Peak resident set size, bytes.
+    pub peak_rss_bytes: Option<u64>,
+    /// Heap allocations of the control thread in its loop, all cycles.
+    pub control_thread_allocations: Option<u64>,
+    /// The same per control cycle.
+    pub allocations_per_cycle: Option<f64>,
 }
 
 /// Latency figures of a run.
@@ -42,6 +71,8 @@ pub struct Latency {
     pub wake_up: Percentiles,
     /// suspd's cycle start to commands written.
     pub compute: Percentiles,
+    /// suspd's compute time by part.
+    pub compute_split: ComputeSplit<Percentiles>,
     /// RX timestamp of the last set used to commands written.
     pub sensor_to_actuator: Percentiles,
     /// Set written to command received, at the emulator.
@@ -92,10 +123,8 @@ pub struct BeforeTheRoad {
 impl Report {
     /// The report of a run from both processes' summaries.
     pub fn of(
+        spec: &HilRun,
         bus: String,
-        controller: String,
-        road: String,
-        lockstep: bool,
         wall_seconds: f64,
         suspd: Summary,
         emulator: RunSummary,
@@ -108,15 +137,21 @@ impl Report {
         let [p50, p99, max] = emulator.round_trip_us;
         Report {
             bus,
-            controller,
-            road,
-            mode: if lockstep { "lockstep" } else { "real time" }.into(),
+            controller: spec.controller.clone(),
+            road: spec.road.clone(),
+            mode: if spec.lockstep {
+                "lockstep"
+            } else {
+                "real time"
+            }
+            .into(),
             wall_seconds,
             metrics: emulator.metrics,
             latency: Latency {
                 clocks: CLOCKS.into(),
                 wake_up: suspd.wake_up,
                 compute: suspd.compute,
+                compute_split: suspd.compute_split,
                 sensor_to_actuator: suspd.sensor_to_actuator,
                 emulator_round_trip_us: RoundTrip { p50, p99, max },
             },
@@ -132,6 +167,18 @@ impl Report {
                 commands_rejected_by_emulator: emulator.commands_rejected,
                 watchdog_trips_s: emulator.watchdog_trips,
                 realtime_warnings: suspd.realtime_warnings,
+            },
+            realtime: Realtime {
+                plan: spec.realtime.clone(),
+                suspd_priority: suspd.realtime.fifo_priority,
+                emulator_priority: emulator.fifo_priority,
+            },
+            memory: Memory {
+                peak_rss_bytes: suspd.peak_rss_bytes,
+                control_thread_allocations: suspd.control_thread_allocations,
+                allocations_per_cycle: suspd
+                    .control_thread_allocations
+                    .map(|n| n as f64 / suspd.cycles.max(1) as f64),
             },
         }
     }

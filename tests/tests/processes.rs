@@ -11,6 +11,7 @@ use std::time::{Duration, Instant};
 use canbus::{Transport, UdpConfig, UdpTransport};
 use hil::compare::Bench;
 use hil::hil_run::{choose_bus, kill_term, run, sibling_binaries, HilRun};
+use hil::realtime::RealtimePlan;
 use plant_emulator::road::RoadSpec;
 use suspd::laws::LawName;
 use suspension_dbc::{CmdMode, Message};
@@ -38,6 +39,7 @@ fn spec(name: &str, lockstep: bool, duration: Option<f64>) -> HilRun {
         bus: Some("udp".into()),
         out: out_dir(name),
         bin_dir: sibling_binaries().unwrap(),
+        realtime: RealtimePlan::where_permitted(),
     }
 }
 
@@ -85,7 +87,7 @@ fn lockstep_between_processes_matches_the_in_process_loop_byte_for_byte() {
 }
 
 #[test]
-fn real_time_between_processes_without_a_failsafe_stays_within_5_percent_of_lockstep() {
+fn real_time_between_processes_has_at_most_one_failsafe_and_without_one_stays_within_5_percent() {
     let _serial = serial();
     let spec = spec("run-realtime", false, Some(6.0));
     let started = Instant::now();
@@ -99,12 +101,18 @@ fn real_time_between_processes_without_a_failsafe_stays_within_5_percent_of_lock
     );
     let reference = in_process(Some(6.0));
     let m = &report["metrics"];
-    // A failsafe on the road (a stall of this shared machine left suspd without sensors for
-    // three cycles) withholds commands for at least 25 cycles: that run is reported, not held.
+    // Both processes run at SCHED_FIFO where permitted. A failsafe on the road means suspd
+    // had no valid set for three cycles (6 ms): one host stall of that length in a 6 s run
+    // happens on a shared machine, a second means the real-time path is broken, so the
+    // bound is one. A failsafe withholds commands for at least 25 cycles, so a run with one
+    // is not the in-process run: the 5 % holds for the runs without.
     let failsafe = report["faults"]["failsafe_entries"].as_u64().unwrap();
-    if failsafe > 0 {
-        eprintln!("{failsafe} failsafe entries on the road: not held to the in-process figures");
-    }
+    eprintln!("{}", report["realtime"]);
+    assert!(
+        failsafe <= 1,
+        "{failsafe} failsafe entries on the road: {}",
+        report["faults"]
+    );
     for o in ["seat", "heave", "pitch", "roll"] {
         for k in ["rms_disp", "rms_acc"] {
             let (a, b) = (m[o][k].as_f64().unwrap(), reference[o][k].as_f64().unwrap());

@@ -10,6 +10,7 @@ use std::path::{Path, PathBuf};
 use canbus::SocketCanTransport;
 use hil::compare::Bench;
 use hil::hil_run::{choose_bus, kill_term, run, sibling_binaries, wait_with_limit, HilRun};
+use hil::realtime::RealtimePlan;
 use plant_emulator::road::RoadSpec;
 use suspd::laws::LawName;
 
@@ -31,6 +32,7 @@ fn spec(name: &str, lockstep: bool, duration: f64) -> HilRun {
         bus: Some("vcan0".into()),
         out,
         bin_dir: sibling_binaries().unwrap(),
+        realtime: RealtimePlan::where_permitted(),
     }
 }
 
@@ -76,7 +78,11 @@ fn lockstep_on_vcan0_matches_the_in_process_loop_byte_for_byte() {
 
 #[test]
 #[ignore = "needs a real vcan0: run through tests/vcan-harness (tests/run-all does)"]
-fn real_time_on_vcan0_completes_with_a_report() {
+fn measurement_real_time_on_vcan0_in_the_vm() {
+    // A measurement, not a pass: the harness VM is emulated (TCG) on a shared host, and
+    // stalls of the whole VM of 6 ms and more leave about a third of its runs with a
+    // failsafe on the road, so no bound on failsafe entries holds there. It asserts that
+    // the run completes with a whole report, and prints the figures.
     let report = serde_json::to_value(
         run(
             &spec("vcan-realtime", false, 4.0),

@@ -9,8 +9,10 @@
 //! command; SIGHUP reloads the law gains; SIGUSR1 logs the statistics.
 
 pub mod clock;
+pub mod memory;
 pub mod phase;
 pub mod realtime;
+pub mod schedule;
 pub mod stats;
 
 use std::path::PathBuf;
@@ -23,12 +25,13 @@ use crossbeam_channel::{Receiver, RecvTimeoutError, Sender, TrySendError};
 use serde::{Deserialize, Serialize};
 use suspension_dbc::e2e::E2eConfig;
 
+use crate::alloc_count;
 use crate::config::{Config, ConfigError, Pacing, Settings};
 use crate::controller::{ControllerCore, CoreConfig, DaemonState};
 use crate::frames::{FaultKind, Verdict};
 use crate::laws;
-use phase::PhaseLock;
-use stats::{percentiles, record, LoopStats, Percentiles};
+use schedule::{Clock, Monotonic, Schedule};
+use stats::{log_bins, percentiles, record, ComputeSplit, LogBins, LoopStats, Percentiles};
 use suspension_dbc::{FrameGroup, Message};
 
 /// Why the daemon could not run.
@@ -88,8 +91,12 @@ pub struct Summary {
     pub wake_up: Percentiles,
     /// Cycle start to commands written, CLOCK_MONOTONIC.
     pub compute: Percentiles,
+    /// The compute time by part.
+    pub compute_split: ComputeSplit<Percentiles>,
     /// RX timestamp of the last STATE frame used to commands written, CLOCK_REALTIME.
     pub sensor_to_actuator: Percentiles,
+    /// Wake-up and sensor-to-actuator in doubling bins, for histograms.
+    pub bins: LatencyBins,
     /// Missed deadlines.
     pub overruns: u64,
     /// Entries into failsafe.
@@ -100,6 +107,31 @@ pub struct Summary {
     pub rx_dropped: u64,
     /// Real-time options that could not be applied.
     pub realtime_warnings: Vec<String>,
+    /// The real-time settings the control thread asked for.
+    pub realtime: RealtimeReport,
+    /// Heap allocations the control thread made in its loop, all cycles together (none
+    /// when the counting allocator is not installed, as in a library user's process).
+    pub control_thread_allocations: Option<u64>,
+    /// Peak resident set size of the process at exit, bytes.
+    pub peak_rss_bytes: Option<u64>,
+}
+
+/// The distributions of the two latencies a user compares.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct LatencyBins {
+    /// Loop wake-up minus deadline.
+    pub wake_up: LogBins,
+    /// RX timestamp to commands written.
+    pub sensor_to_actuator: LogBins,
+}
+
+/// The real-time settings of a run.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct RealtimeReport {
+    /// SCHED_FIFO priority of the receive and control threads, if asked for.
+    pub fifo_priority: Option<u8>,
+    /// Whether mlockall was asked for.
+    pub lock_memory: bool,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -163,6 +195,31 @@ fn receive_loop(
     }
 }
 
+/// Frames handed to the core between two cycles.
+struct Intake {
+    /// The newest complete set: its RX timestamp, and its arrival on CLOCK_MONOTONIC.
+    newest_set: (SystemTime, u64),
+    /// Time spent decoding and checking them.
+    receive_ns: u64,
+}
+
+impl Intake {
+    fn new() -> Self {
+        Self {
+            newest_set: (SystemTime::now(), 0),
+            receive_ns: 0,
+        }
+    }
+
+    fn take(&mut self, stamped: Stamped, core: &mut ControllerCore, clock: &impl Clock) {
+        let start = clock.now_ns();
+        if let Verdict::Complete(_) = core.on_event(&stamped.event) {
+            self.newest_set = (stamped.stamp, stamped.mono_ns);
+        }
+        self.receive_ns += clock.now_ns().saturating_sub(start);
+    }
+}
+
 fn telemetry_loop(events: Receiver<Telemetry>) {
     for event in events {
         match event {
@@ -179,6 +236,14 @@ fn telemetry_loop(events: Receiver<Telemetry>) {
         }
     }
 }
+
+/// Frames queued from the receive thread to the control thread: 170 ms of a 500 Hz bus
+/// carrying seven frames a cycle, allocated once at start.
+const FRAME_QUEUE: usize = 1024;
+
+/// Stack of the receive and telemetry threads: ample for what they run, and small, since
+/// locked memory holds a thread's whole stack.
+const HOT_THREAD_STACK: usize = 256 * 1024;
 
 fn period_ns_of(rate_hz: f64) -> u64 {
     (1e9 / rate_hz).round() as u64
@@ -223,34 +288,36 @@ pub fn run(
     let law = laws::build(law_name, &config.laws, &config.vehicle, dt)?;
     let mut core = ControllerCore::new(law, core_config(config));
 
-    let (frame_tx, frame_rx) = crossbeam_channel::bounded::<Stamped>(4096);
+    let (frame_tx, frame_rx) = crossbeam_channel::bounded::<Stamped>(FRAME_QUEUE);
     let (telemetry_tx, telemetry_rx) = crossbeam_channel::bounded::<Telemetry>(256);
     let dropped = Arc::new(AtomicU64::new(0));
     let receiver = {
-        let (stop, dropped, telemetry) = (
+        let (stop, dropped, telemetry, refused) = (
             Arc::clone(&signals.stop),
             Arc::clone(&dropped),
             telemetry_tx.clone(),
+            telemetry_tx.clone(),
         );
+        // The receive thread is on the hot path too: the control thread's SCHED_FIFO
+        // priority, or a set waits behind ordinary work under load.
         let priority = settings.realtime.fifo_priority;
-        std::thread::Builder::new()
-            .name("suspd-rx".into())
-            .spawn(move || {
-                // The receive thread is on the hot path too: the same SCHED_FIFO priority as
-                // the control thread, or a set waits behind ordinary work under load.
-                if let Some(p) = priority {
-                    if let Err(e) = realtime::set_fifo_priority(p) {
-                        let _ = telemetry.try_send(Telemetry::Realtime(format!(
-                            "receive thread: SCHED_FIFO priority {p} not set: {e}"
-                        )));
-                    }
-                }
-                receive_loop(rx, frame_tx, stop, dropped, telemetry)
-            })
-            .map_err(|e| RuntimeError::Thread("receive", e))?
+        canbus::rt::spawn_hot(
+            "suspd-rx",
+            HOT_THREAD_STACK,
+            priority,
+            move |e| {
+                let _ = refused.try_send(Telemetry::Realtime(format!(
+                    "receive thread: SCHED_FIFO priority {} not set: {e}",
+                    priority.unwrap_or_default()
+                )));
+            },
+            move || receive_loop(rx, frame_tx, stop, dropped, telemetry),
+        )
+        .map_err(|e| RuntimeError::Thread("receive", e))?
     };
     let telemetry = std::thread::Builder::new()
         .name("suspd-telemetry".into())
+        .stack_size(HOT_THREAD_STACK)
         .spawn(move || telemetry_loop(telemetry_rx))
         .map_err(|e| RuntimeError::Thread("telemetry", e))?;
 
@@ -262,53 +329,55 @@ pub fn run(
     on_ready();
 
     let mut stats = LoopStats::new()?;
-    let mut set_stamp = SystemTime::now();
-    let mut set_mono_ns = 0u64;
+    let clock = Monotonic;
     // The fixed-rate schedule follows the STATE sets' phase, so a cycle runs just after
     // each set arrives instead of up to a period later.
     let period_ns = period_ns_of(rate);
     let sensor_wait_ns = (period_ns as f64 * config.daemon.sensor_wait) as u64;
-    let mut phase = PhaseLock::new(period_ns, sensor_wait_ns, 25);
+    let mut schedule = Schedule::new(clock.now_ns(), period_ns, sensor_wait_ns);
     let mut last_state = core.state();
-    let mut deadline = clock::monotonic_ns() + period_ns;
-    let handle =
-        |stamped: Stamped, core: &mut ControllerCore, set_stamp: &mut (SystemTime, u64)| {
-            if let Verdict::Complete(_) = core.on_event(&stamped.event) {
-                *set_stamp = (stamped.stamp, stamped.mono_ns);
-            }
-        };
-    let mut stamp = (set_stamp, set_mono_ns);
+    let mut intake = Intake::new();
+    let allocations_before = alloc_count::thread_allocations();
     while !signals.stop.load(Ordering::Relaxed) {
         let cycle_start = match config.daemon.pacing {
             Pacing::FixedRate => {
-                clock::sleep_until_ns(deadline);
-                let woke = clock::monotonic_ns();
-                record(&mut stats.wake, woke.saturating_sub(deadline));
+                let (woke, late) = schedule.wait(&clock);
+                record(&mut stats.wake, late);
                 while let Ok(stamped) = frame_rx.try_recv() {
-                    handle(stamped, &mut core, &mut stamp);
+                    intake.take(stamped, &mut core, &clock);
                 }
                 woke
             }
             Pacing::FrameTriggered => {
                 match frame_rx.recv_timeout(Duration::from_millis(100)) {
-                    Ok(stamped) => handle(stamped, &mut core, &mut stamp),
+                    Ok(stamped) => intake.take(stamped, &mut core, &clock),
                     Err(RecvTimeoutError::Timeout) => continue,
                     Err(RecvTimeoutError::Disconnected) => break,
                 }
                 while !core.has_fresh_set() {
                     match frame_rx.try_recv() {
-                        Ok(stamped) => handle(stamped, &mut core, &mut stamp),
+                        Ok(stamped) => intake.take(stamped, &mut core, &clock),
                         Err(_) => break,
                     }
                 }
                 if !core.has_fresh_set() {
                     continue;
                 }
-                clock::monotonic_ns()
+                clock.now_ns()
             }
         };
-        (set_stamp, set_mono_ns) = stamp;
-        let out = core.cycle(dt);
+        let (set_rx_stamp, set_mono_ns) = intake.newest_set;
+        record(
+            &mut stats.split.receive,
+            std::mem::take(&mut intake.receive_ns),
+        );
+        let decided = clock.now_ns();
+        let decision = core.decide(dt);
+        let encoded = clock.now_ns();
+        record(&mut stats.split.law, encoded.saturating_sub(decided));
+        let out = core.emit(decision);
+        let sending = clock.now_ns();
+        record(&mut stats.split.encode, sending.saturating_sub(encoded));
         let mut result = send_all(tx.as_mut(), &out.command_frames);
         if let (Ok(()), Some(status)) = (&result, out.status_frames) {
             result = send_all(tx.as_mut(), &status);
@@ -316,13 +385,12 @@ pub fn run(
         if let Err(e) = result {
             let _ = telemetry_tx.try_send(Telemetry::BusError(e.to_string()));
         }
-        record(
-            &mut stats.compute,
-            clock::monotonic_ns().saturating_sub(cycle_start),
-        );
+        let sent = clock.now_ns();
+        record(&mut stats.split.send, sent.saturating_sub(sending));
+        record(&mut stats.compute, sent.saturating_sub(cycle_start));
         if out.fresh {
             let age = SystemTime::now()
-                .duration_since(set_stamp)
+                .duration_since(set_rx_stamp)
                 .unwrap_or_default();
             record(&mut stats.sensor_to_actuator, age.as_nanos() as u64);
         }
@@ -331,19 +399,11 @@ pub fn run(
             last_state = out.state;
         }
         if config.daemon.pacing == Pacing::FixedRate {
-            let shift = if out.fresh {
-                phase.observe(deadline, set_mono_ns)
-            } else {
-                0
-            };
-            deadline = deadline.saturating_add_signed(period_ns as i64 + shift);
-            let now = clock::monotonic_ns();
-            if now > deadline {
-                // Missed: skip the cycles that passed instead of bursting to catch up.
-                let missed = (now - deadline) / period_ns + 1;
-                deadline += missed * period_ns;
+            let arrival = out.fresh.then_some(set_mono_ns);
+            if let Some(overrun) = schedule.advance(clock.now_ns(), arrival) {
+                // Missed: the periods that passed are skipped, not burst through.
                 stats.overruns += 1;
-                stats.skipped += missed;
+                stats.skipped += overrun.skipped;
                 core.note_overrun();
                 let _ = telemetry_tx.try_send(Telemetry::Overrun(stats.overruns));
             }
@@ -361,6 +421,9 @@ pub fn run(
             );
         }
     }
+    let allocations = allocations_before
+        .zip(alloc_count::thread_allocations())
+        .map(|(before, after)| after - before);
     let final_command = core.shutdown();
     if let Err(e) = send_all(tx.as_mut(), &final_command) {
         tracing::error!(error = %e, "final zero-force command not sent");
@@ -380,12 +443,23 @@ pub fn run(
         cycles: core.cycles(),
         wake_up: percentiles(&stats.wake),
         compute: percentiles(&stats.compute),
+        compute_split: stats.split.percentiles(),
+        bins: LatencyBins {
+            wake_up: log_bins(&stats.wake),
+            sensor_to_actuator: log_bins(&stats.sensor_to_actuator),
+        },
         sensor_to_actuator: percentiles(&stats.sensor_to_actuator),
         overruns: stats.overruns,
         failsafe_entries: core.failsafe_entries(),
         faults,
         rx_dropped: dropped.load(Ordering::Relaxed),
         realtime_warnings: warnings,
+        realtime: RealtimeReport {
+            fifo_priority: settings.realtime.fifo_priority,
+            lock_memory: settings.realtime.lock_memory,
+        },
+        control_thread_allocations: allocations,
+        peak_rss_bytes: memory::peak_rss_bytes(),
     })
 }
 

@@ -17,20 +17,7 @@ pub fn allowed_cpus() -> Vec<usize> {
     }
 }
 
-/// Puts the calling thread at SCHED_FIFO `priority`.
-pub fn set_fifo_priority(priority: u8) -> std::io::Result<()> {
-    // nix has no sched_setscheduler; the call is made directly.
-    let param = libc::sched_param {
-        sched_priority: i32::from(priority),
-    };
-    // SAFETY: pid 0 is the calling thread, and `param` is a live, initialised sched_param
-    // that the kernel only reads.
-    if unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) } == 0 {
-        Ok(())
-    } else {
-        Err(std::io::Error::last_os_error())
-    }
-}
+pub use canbus::rt::set_fifo_priority;
 
 /// Applies the plan to the calling thread; returns the warnings.
 pub fn apply(plan: &RealtimePlan) -> Vec<String> {

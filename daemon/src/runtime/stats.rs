@@ -22,20 +22,26 @@ pub struct Percentiles {
 #[derive(Debug, Clone)]
 pub struct LoopStats {
     /// Actual wake-up minus deadline (CLOCK_MONOTONIC).
-    pub wake: Histogram<u64>,
+    pub wake: Histogram<u32>,
     /// Cycle start to command written (CLOCK_MONOTONIC).
-    pub compute: Histogram<u64>,
+    pub compute: Histogram<u32>,
     /// RX timestamp of the last STATE frame used to command written (CLOCK_REALTIME).
-    pub sensor_to_actuator: Histogram<u64>,
+    pub sensor_to_actuator: Histogram<u32>,
+    /// The compute time by part.
+    pub split: ComputeSplit<Histogram<u32>>,
     /// Cycles that missed their deadline.
     pub overruns: u64,
     /// Cycles skipped to catch up after overruns.
     pub skipped: u64,
 }
 
-fn histogram() -> Result<Histogram<u64>, hdrhistogram::CreationError> {
-    // 1 ns .. 10 s at 3 significant digits: fixed size, so recording never allocates.
-    Histogram::new_with_bounds(1, 10_000_000_000, 3)
+/// The largest value kept, ns: longer waits are recorded as 1 s.
+const HIGHEST_NS: u64 = 1_000_000_000;
+
+fn histogram() -> Result<Histogram<u32>, hdrhistogram::CreationError> {
+    // 1 ns .. 1 s at 3 significant digits: fixed size (about 80 KiB with 32-bit counts,
+    // which hold 99 days of a 500 Hz loop in one bucket), so recording never allocates.
+    Histogram::new_with_bounds(1, HIGHEST_NS, 3)
 }
 
 impl LoopStats {
@@ -45,19 +51,77 @@ impl LoopStats {
             wake: histogram()?,
             compute: histogram()?,
             sensor_to_actuator: histogram()?,
+            split: ComputeSplit {
+                receive: histogram()?,
+                law: histogram()?,
+                encode: histogram()?,
+                send: histogram()?,
+            },
             overruns: 0,
             skipped: 0,
         })
     }
 }
 
+/// Counts in bins that double from 1 µs, for log-scale plots.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LogBins {
+    /// Upper edge of each bin, µs (the first bin starts at 0).
+    pub upper_us: Vec<f64>,
+    /// Samples in each bin.
+    pub counts: Vec<u64>,
+}
+
+/// The histogram in doubling bins from 1 µs up to its largest value.
+pub fn log_bins(h: &Histogram<u32>) -> LogBins {
+    let mut bins = LogBins {
+        upper_us: Vec::new(),
+        counts: Vec::new(),
+    };
+    if h.is_empty() {
+        return bins;
+    }
+    for step in h.iter_log(1_000, 2.0) {
+        bins.upper_us
+            .push(h.highest_equivalent(step.value_iterated_to()) as f64 / 1e3);
+        bins.counts.push(step.count_since_last_iteration());
+    }
+    bins
+}
+
+/// A cycle's compute time by part, CLOCK_MONOTONIC.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ComputeSplit<T> {
+    /// Frames taken from the receive thread since the last cycle: decode, E2E and range
+    /// checks, assembly into a set.
+    pub receive: T,
+    /// The state machine and the control law.
+    pub law: T,
+    /// COMMAND frames (and status frames on status cycles) encoded with E2E.
+    pub encode: T,
+    /// The frames written to the bus.
+    pub send: T,
+}
+
+impl ComputeSplit<Histogram<u32>> {
+    /// The percentiles of each part.
+    pub fn percentiles(&self) -> ComputeSplit<Percentiles> {
+        ComputeSplit {
+            receive: percentiles(&self.receive),
+            law: percentiles(&self.law),
+            encode: percentiles(&self.encode),
+            send: percentiles(&self.send),
+        }
+    }
+}
+
 /// Records a value, saturating into the histogram's range.
-pub fn record(h: &mut Histogram<u64>, ns: u64) {
-    let _ = h.record(ns.clamp(1, 10_000_000_000));
+pub fn record(h: &mut Histogram<u32>, ns: u64) {
+    let _ = h.record(ns.clamp(1, HIGHEST_NS));
 }
 
 /// The percentiles of a histogram.
-pub fn percentiles(h: &Histogram<u64>) -> Percentiles {
+pub fn percentiles(h: &Histogram<u32>) -> Percentiles {
     let us = |v: u64| v as f64 / 1000.0;
     Percentiles {
         count: h.len(),

@@ -11,6 +11,7 @@ use hil::compare::{
 };
 use hil::plot::{line_plot, Series};
 use hil::progress::Progress;
+use hil::realtime::RealtimePlan;
 use plant_emulator::road::RoadSpec;
 use suspd::laws::LawName;
 
@@ -49,6 +50,10 @@ struct RunArgs {
     /// Output directory.
     #[arg(long, default_value = "out/run")]
     out: PathBuf,
+    /// Run both processes at the default scheduler (by default their hot threads run at
+    /// SCHED_FIFO where permitted, memory locked).
+    #[arg(long)]
+    no_rt: bool,
 }
 
 #[derive(clap::Args, Debug)]
@@ -206,6 +211,11 @@ fn hil_run(args: &RunArgs) -> Result<()> {
         bus: args.bus.clone(),
         out: args.out.clone(),
         bin_dir: hil::hil_run::sibling_binaries()?,
+        realtime: if args.no_rt {
+            RealtimePlan::off("--no-rt")
+        } else {
+            RealtimePlan::where_permitted()
+        },
     };
     let bus = hil::hil_run::choose_bus(args.bus.as_deref())?;
     let described = bus.2.clone();
@@ -221,6 +231,7 @@ fn hil_run(args: &RunArgs) -> Result<()> {
             "real time"
         }
     );
+    eprintln!("hil: {}", spec.realtime.note);
     let mut progress = Progress::on_stderr();
     let report = hil::hil_run::run(&spec, bus, |elapsed| {
         if !args.lockstep && duration > 0.0 {

@@ -1,0 +1,101 @@
+//! The bench's real-time plan: which SCHED_FIFO priorities the processes on the hot path
+//! run at. By default every hot thread runs at SCHED_FIFO where the machine permits it
+//! (root, CAP_SYS_NICE or an rtprio limit), with memory locked; `--no-rt` turns it off.
+
+use serde::{Deserialize, Serialize};
+
+/// suspd's receive and control threads (and cyclictest, measured beside them).
+pub const SUSPD_PRIORITY: u8 = 80;
+/// The emulator's cycle thread, and the echo peer's: below suspd, above all ordinary work.
+pub const EMULATOR_PRIORITY: u8 = 70;
+
+/// What a bench run asks of the scheduler.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct RealtimePlan {
+    /// SCHED_FIFO priority of suspd's hot threads (and of the echo peer's in its place).
+    pub suspd_priority: Option<u8>,
+    /// SCHED_FIFO priority of the emulator's cycle thread.
+    pub emulator_priority: Option<u8>,
+    /// suspd locks its memory.
+    pub lock_memory: bool,
+    /// One line saying what was chosen and why.
+    pub note: String,
+}
+
+impl RealtimePlan {
+    /// The default scheduler for everything.
+    pub fn off(why: &str) -> Self {
+        Self {
+            suspd_priority: None,
+            emulator_priority: None,
+            lock_memory: false,
+            note: format!("real-time priority off ({why})"),
+        }
+    }
+
+    /// Real-time priority if this process may use SCHED_FIFO (the children inherit its
+    /// rights), else [`Self::off`] with the reason.
+    pub fn where_permitted() -> Self {
+        match canbus::rt::fifo_permitted() {
+            Ok(()) => Self {
+                suspd_priority: Some(SUSPD_PRIORITY),
+                emulator_priority: Some(EMULATOR_PRIORITY),
+                lock_memory: true,
+                note: format!(
+                    "real time: SCHED_FIFO {SUSPD_PRIORITY} for suspd's receive and control threads, {EMULATOR_PRIORITY} for the emulator's cycle thread, memory locked (--no-rt turns it off)"
+                ),
+            },
+            Err(e) => Self::off(&format!(
+                "SCHED_FIFO not permitted here: {e}; run as root or grant CAP_SYS_NICE"
+            )),
+        }
+    }
+
+    /// `suspd`'s flags for this plan.
+    pub fn suspd_args(&self) -> Vec<String> {
+        match self.suspd_priority {
+            Some(p) => {
+                let mut args = vec!["--priority".to_string(), p.to_string()];
+                if self.lock_memory {
+                    args.push("--lock-memory".into());
+                }
+                args
+            }
+            None => vec!["--no-rt".into()],
+        }
+    }
+
+    /// `plant-emulator run`'s flags for this plan.
+    pub fn emulator_args(&self) -> Vec<String> {
+        self.emulator_priority
+            .map(|p| vec!["--priority".to_string(), p.to_string()])
+            .unwrap_or_default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn off_passes_no_rt_and_no_priority() {
+        let plan = RealtimePlan::off("asked");
+        assert_eq!(plan.suspd_args(), ["--no-rt"]);
+        assert!(plan.emulator_args().is_empty());
+        assert!(plan.note.contains("asked"));
+    }
+
+    #[test]
+    fn the_permitted_plan_matches_what_the_machine_allows() {
+        let plan = RealtimePlan::where_permitted();
+        let permitted = canbus::rt::fifo_permitted().is_ok();
+        assert_eq!(plan.suspd_priority.is_some(), permitted, "{}", plan.note);
+        if permitted {
+            assert_eq!(
+                plan.suspd_args(),
+                ["--priority", "80", "--lock-memory"].map(String::from)
+            );
+            assert_eq!(plan.emulator_args(), ["--priority", "70"].map(String::from));
+        }
+    }
+}

@@ -27,6 +27,7 @@ pub mod cannelloni;
 mod frame;
 mod inproc;
 mod open;
+mod readiness;
 pub mod rt;
 #[cfg(target_os = "linux")]
 mod socketcan;

@@ -10,7 +10,8 @@ use std::time::Duration;
 use socketcan::{EmbeddedFrame, Socket, SocketOptions};
 
 use crate::frame::{BusEvent, CanFault, CanFilter, CanFrame, CanId, Received};
-use crate::transport::{BusError, ReadMode, Transport, TransportStats};
+use crate::readiness::wait_readable;
+use crate::transport::{BusError, Transport, TransportStats};
 
 /// Writes wait at most this long for room in the transmit queue.
 const WRITE_TIMEOUT: Duration = Duration::from_millis(10);
@@ -20,7 +21,6 @@ const WRITE_TIMEOUT: Duration = Duration::from_millis(10);
 pub struct SocketCanTransport {
     socket: socketcan::CanSocket,
     iface: String,
-    read_mode: Option<ReadMode>,
     stats: std::sync::Arc<Counters>,
 }
 
@@ -66,7 +66,6 @@ impl SocketCanTransport {
         Ok(Self {
             socket,
             iface: iface.to_string(),
-            read_mode: None,
             stats: Default::default(),
         })
     }
@@ -144,17 +143,10 @@ impl Transport for SocketCanTransport {
     }
 
     fn recv_timeout(&mut self, timeout: Duration) -> Result<Option<Received>, BusError> {
-        let wanted = ReadMode::for_timeout(timeout);
-        if self.read_mode != Some(wanted) {
-            let result = match wanted {
-                ReadMode::Poll => self.socket.set_nonblocking(true),
-                ReadMode::Timeout(t) => self
-                    .socket
-                    .set_nonblocking(false)
-                    .and_then(|()| self.socket.set_read_timeout(t)),
-            };
-            result.map_err(|e| map_io(&self.iface, "set read mode", e))?;
-            self.read_mode = Some(wanted);
+        // The socket blocks; it is read only once ppoll says a frame is queued, and only
+        // one handle receives, so the read cannot then block.
+        if !wait_readable(&self.socket, timeout).map_err(|e| map_io(&self.iface, "wait", e))? {
+            return Ok(None);
         }
         match self.socket.read_frame_with_timestamp() {
             Ok((frame, timestamp)) => {
@@ -203,7 +195,6 @@ impl Transport for SocketCanTransport {
         Ok(Box::new(Self {
             socket: socketcan::CanSocket::from(OwnedFd::from(dup)),
             iface: self.iface.clone(),
-            read_mode: None,
             stats: std::sync::Arc::clone(&self.stats),
         }))
     }

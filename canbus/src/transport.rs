@@ -41,22 +41,22 @@ pub enum BusError {
         /// What is wrong.
         reason: String,
     },
-    /// Any other operating-system error.
-    #[error("{context}: {source}")]
+    /// Any other operating-system error (in the message, not chained as a source, so it
+    /// is printed once).
+    #[error("{context}: {error}")]
     Io {
         /// What was being done.
         context: String,
         /// The OS error.
-        #[source]
-        source: io::Error,
+        error: io::Error,
     },
 }
 
 impl BusError {
-    pub(crate) fn io(context: impl Into<String>, source: io::Error) -> Self {
+    pub(crate) fn io(context: impl Into<String>, error: io::Error) -> Self {
         Self::Io {
             context: context.into(),
-            source,
+            error,
         }
     }
 }
@@ -107,24 +107,4 @@ pub trait Transport: Send {
 
     /// A short description, e.g. `vcan0` or `udp:127.0.0.1:20000,127.0.0.1:20001`.
     fn describe(&self) -> String;
-}
-
-/// How a socket read should wait: a receive timeout below a millisecond is not kept by
-/// every kernel (some round it to "forever"), so short waits become non-blocking polls.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum ReadMode {
-    /// Return at once when nothing is queued.
-    Poll,
-    /// Block up to this long.
-    Timeout(Duration),
-}
-
-impl ReadMode {
-    pub(crate) fn for_timeout(timeout: Duration) -> Self {
-        if timeout < Duration::from_millis(1) {
-            ReadMode::Poll
-        } else {
-            ReadMode::Timeout(timeout)
-        }
-    }
 }

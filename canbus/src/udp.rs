@@ -14,7 +14,8 @@ use std::time::{Duration, Instant};
 
 use crate::cannelloni::{self, Header, WireFrame, HEADER_LEN, MAX_CLASSIC_FRAME, MAX_PACKET};
 use crate::frame::{accepted_by, BusEvent, CanFault, CanFilter, CanFrame, Received};
-use crate::transport::{BusError, ReadMode, Transport, TransportStats};
+use crate::readiness::wait_readable;
+use crate::transport::{BusError, Transport, TransportStats};
 
 /// Where to listen and where to send.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -83,7 +84,6 @@ pub struct UdpTransport {
     rx_packet: Box<[u8; 65536]>,
     rx_pending: VecDeque<Received>,
     rx_last_seq: Option<u8>,
-    read_mode: Option<ReadMode>,
     filters: Vec<CanFilter>,
 }
 
@@ -120,7 +120,6 @@ impl UdpTransport {
             rx_packet: Box::new([0; 65536]),
             rx_pending: VecDeque::with_capacity(256),
             rx_last_seq: None,
-            read_mode: None,
             filters: Vec::new(),
         }
     }
@@ -194,17 +193,10 @@ impl UdpTransport {
     }
 
     fn receive_packet(&mut self, timeout: Duration) -> Result<bool, BusError> {
-        let wanted = ReadMode::for_timeout(timeout);
-        if self.read_mode != Some(wanted) {
-            let result = match wanted {
-                ReadMode::Poll => self.socket.set_nonblocking(true),
-                ReadMode::Timeout(t) => self
-                    .socket
-                    .set_nonblocking(false)
-                    .and_then(|()| self.socket.set_read_timeout(Some(t))),
-            };
-            result.map_err(|e| BusError::io("set UDP read mode", e))?;
-            self.read_mode = Some(wanted);
+        // The socket blocks; it is read only once ppoll says a datagram is queued (udp_poll
+        // drops one with a bad checksum first, so the read cannot then block).
+        if !wait_readable(&self.socket, timeout).map_err(|e| BusError::io("wait for UDP", e))? {
+            return Ok(false);
         }
         let (len, from) = match self.socket.recv_from(&mut self.rx_packet[..]) {
             Ok(got) => got,
@@ -291,9 +283,6 @@ impl Transport for UdpTransport {
             let left = deadline.saturating_duration_since(Instant::now());
             let got_packet = self.receive_packet(left)?;
             if !got_packet && Instant::now() >= deadline {
-                return Ok(None);
-            }
-            if !got_packet && ReadMode::for_timeout(timeout) == ReadMode::Poll {
                 return Ok(None);
             }
         }

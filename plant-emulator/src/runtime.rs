@@ -97,15 +97,29 @@ pub struct RunSummary {
     pub watchdog_events: Vec<WatchdogEvent>,
     /// Times commands resumed after a trip (simulated time, s).
     pub commands_resumed: Vec<f64>,
-    /// STATE set written to command received, µs (p50, p99, max), on the emulator's
-    /// monotonic clock.
-    pub round_trip_us: [f64; 3],
+    /// STATE set written to its first command received, on the emulator's monotonic clock.
+    pub round_trip: RoundTripFigures,
     /// The SCHED_FIFO priority the cycle thread ran at, when one was asked for and granted.
     pub fifo_priority: Option<u8>,
     /// What arming saw, when the run was armed.
     pub armed: Option<Armed>,
     /// Performance indices.
     pub metrics: Metrics,
+}
+
+/// The round trip's distribution, µs.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct RoundTripFigures {
+    /// Samples.
+    pub count: u64,
+    /// Median.
+    pub p50_us: f64,
+    /// 99th percentile.
+    pub p99_us: f64,
+    /// 99.9th percentile.
+    pub p999_us: f64,
+    /// Largest.
+    pub max_us: f64,
 }
 
 /// One actuator watchdog trip.
@@ -221,14 +235,19 @@ impl RoundTrips {
         }
     }
 
-    fn p50_p99_max_us(&self) -> [f64; 3] {
+    fn figures(&self) -> RoundTripFigures {
         match &self.0 {
-            Some(h) if !h.is_empty() => [
-                h.value_at_quantile(0.5) as f64 / 1e3,
-                h.value_at_quantile(0.99) as f64 / 1e3,
-                h.max() as f64 / 1e3,
-            ],
-            _ => [0.0; 3],
+            Some(h) if !h.is_empty() => {
+                let us = |q: f64| h.value_at_quantile(q) as f64 / 1e3;
+                RoundTripFigures {
+                    count: h.len(),
+                    p50_us: us(0.5),
+                    p99_us: us(0.99),
+                    p999_us: us(0.999),
+                    max_us: h.max() as f64 / 1e3,
+                }
+            }
+            _ => RoundTripFigures::default(),
         }
     }
 }
@@ -345,8 +364,17 @@ pub fn run(
         // cycle's plant steps run at once, before the next set is due: the controller has
         // the whole cycle but a compute margin to answer. Lockstep: the command is already in.
         if !config.lockstep {
-            sleep_until(start + period.mul_f64(cycle as f64 + 1.0 - COMPUTE_MARGIN));
-            while let Some(r) = bus.recv_timeout(Duration::ZERO)? {
+            // Commands are taken as they come until late in the cycle (the newest wins), so
+            // the round trip is timed on arrival.
+            let read_until = start + period.mul_f64(cycle as f64 + 1.0 - COMPUTE_MARGIN);
+            loop {
+                let left = read_until.saturating_duration_since(Instant::now());
+                let Some(r) = bus.recv_timeout(left)? else {
+                    if left.is_zero() {
+                        break;
+                    }
+                    continue;
+                };
                 let Some(f) = r.frame() else { continue };
                 log.line(f);
                 let was_tripped = node.sim().watchdog() == crate::actuator::Watchdog::Tripped;
@@ -427,7 +455,7 @@ pub fn run(
         commands_resumed: resumed,
         fifo_priority,
         armed,
-        round_trip_us: round_trips.p50_p99_max_us(),
+        round_trip: round_trips.figures(),
         metrics: node.metrics(),
     };
     if let Some(dir) = &config.out {

@@ -15,12 +15,12 @@ pub enum HilError {
     #[error(transparent)]
     Bus(#[from] canbus::BusError),
     /// A file or directory could not be read or written, a process not started.
-    #[error("{what}: {source}")]
+    #[error("{what}: {error}")]
     Io {
         /// What was being done.
         what: String,
-        /// The OS error.
-        source: std::io::Error,
+        /// The OS error (in the message, not chained, so it is printed once).
+        error: std::io::Error,
     },
     /// A binary the bench runs is missing.
     #[error("{0} not found next to hil: build everything first (cargo build --release)")]
@@ -46,20 +46,20 @@ pub enum HilError {
         limit: Duration,
     },
     /// A summary a process wrote does not read back.
-    #[error("{path}: {source}")]
+    #[error("{path}: {error}")]
     Summary {
         /// The file.
         path: PathBuf,
-        /// What is wrong.
-        source: serde_json::Error,
+        /// What is wrong (in the message, not chained).
+        error: serde_json::Error,
     },
 }
 
 type Result<T, E = HilError> = std::result::Result<T, E>;
 
-fn io(what: impl Into<String>) -> impl FnOnce(std::io::Error) -> HilError {
+pub(crate) fn io(what: impl Into<String>) -> impl FnOnce(std::io::Error) -> HilError {
     let what = what.into();
-    move |source| HilError::Io { what, source }
+    move |error| HilError::Io { what, error }
 }
 
 /// What to run.
@@ -75,8 +75,13 @@ pub struct HilRun {
     pub seed: u64,
     /// Run length override, s.
     pub duration: Option<f64>,
+    /// Control rate of both processes, Hz (default: their own, 500).
+    pub rate_hz: Option<f64>,
     /// Lockstep instead of real time.
     pub lockstep: bool,
+    /// Real time, but suspd runs a cycle as each set completes instead of on its fixed
+    /// rate (lockstep implies it).
+    pub frame_triggered: bool,
     /// `vcan0`, `can0`, `udp` (loopback, free ports) or an explicit `udp:LOCAL,PEER`
     /// (suspd's side); none picks vcan0 when it is up, else UDP.
     pub bus: Option<String>,
@@ -190,7 +195,7 @@ pub fn wait_with_limit(child: &mut Child, limit: Duration) -> Result<std::proces
     }
 }
 
-fn log_file(dir: &Path, name: &str) -> Result<std::fs::File> {
+pub(crate) fn log_file(dir: &Path, name: &str) -> Result<std::fs::File> {
     std::fs::File::create(dir.join(name))
         .map_err(io(format!("cannot create {}", dir.join(name).display())))
 }
@@ -213,8 +218,11 @@ pub fn run(
         .arg(spec.out.join("suspd.json"))
         .stdout(Stdio::piped())
         .stderr(log_file(&spec.out, "suspd.log")?);
-    if spec.lockstep {
+    if spec.lockstep || spec.frame_triggered {
         suspd_cmd.arg("--frame-triggered");
+    }
+    if let Some(rate) = spec.rate_hz {
+        suspd_cmd.args(["--rate", &rate.to_string()]);
     }
     let mut suspd = suspd_cmd.spawn().map_err(io("cannot start suspd"))?;
     let mut ready = String::new();
@@ -253,6 +261,9 @@ pub fn run(
         .stderr(log_file(&spec.out, "emulator.log")?);
     if let Some(d) = spec.duration {
         emulator_cmd.args(["--duration", &d.to_string()]);
+    }
+    if let Some(rate) = spec.rate_hz {
+        emulator_cmd.args(["--rate", &rate.to_string()]);
     }
     if spec.lockstep {
         emulator_cmd.arg("--lockstep");
@@ -298,7 +309,7 @@ pub fn run(
         let path = dir.join(name);
         let text = std::fs::read_to_string(&path)
             .map_err(io(format!("cannot read {}", path.display())))?;
-        serde_json::from_str(&text).map_err(|source| HilError::Summary { path, source })
+        serde_json::from_str(&text).map_err(|error| HilError::Summary { path, error })
     }
     let report = Report::of(
         spec,
@@ -308,9 +319,9 @@ pub fn run(
         read(&spec.out, "emulator.json")?,
     );
     let path = spec.out.join("report.json");
-    let text = serde_json::to_string_pretty(&report).map_err(|source| HilError::Summary {
+    let text = serde_json::to_string_pretty(&report).map_err(|error| HilError::Summary {
         path: path.clone(),
-        source,
+        error,
     })?;
     std::fs::write(&path, text + "\n").map_err(io(format!("cannot write {}", path.display())))?;
     Ok(report)

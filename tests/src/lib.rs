@@ -3,13 +3,21 @@
 //! - [`lockstep`]: plant and controller exchanging real frames over the in-process bus.
 //! - [`compare`]: every law on one road: Table I, JSON, plots, robustness.
 //! - [`realtime`]: the SCHED_FIFO priorities the bench's processes run at.
+//! - [`latency`]: `hil latency`: cyclictest, an echo peer and suspd on one bus, in turn.
 //! - [`report`]: `report.json` of a `hil run`, typed.
 //! - [`progress`]: progress on stderr, a bar on a terminal and sparse lines in a pipe.
 //! - `bus-peer`: sends, receives or echoes numbered frames on any bus, printing a JSON
 //!   summary; the cross-process transport tests and the frame-latency anchor use it.
+//! - `echo-peer`: answers each STATE set with a command at once, in suspd's place: the
+//!   anchor `hil latency` measures suspd against.
 
 pub mod compare;
+pub mod cyclictest;
+pub mod echo;
 pub mod hil_run;
+pub mod histogram_plot;
+pub mod latency;
+pub mod latency_markdown;
 pub mod lockstep;
 pub mod numbered;
 pub mod paper;
@@ -17,3 +25,4 @@ pub mod plot;
 pub mod progress;
 pub mod realtime;
 pub mod report;
+pub mod tools;

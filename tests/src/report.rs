@@ -4,13 +4,13 @@
 use std::collections::BTreeMap;
 
 use plant_emulator::metrics::Metrics;
-use plant_emulator::runtime::RunSummary;
+use plant_emulator::runtime::{RoundTripFigures, RunSummary};
 use serde::{Deserialize, Serialize};
 use suspd::runtime::stats::{ComputeSplit, Percentiles};
 
 use crate::hil_run::HilRun;
 use crate::realtime::RealtimePlan;
-use suspd::runtime::Summary;
+use suspd::runtime::{LatencyBins, Summary};
 
 /// Which clock each latency figure is on.
 pub const CLOCKS: &str = "wake_up and compute on CLOCK_MONOTONIC (suspd); sensor_to_actuator from the RX timestamp (kernel SO_TIMESTAMPNS on SocketCAN, receive time on UDP) to the write, CLOCK_REALTIME; emulator round trip on the emulator's monotonic clock";
@@ -75,19 +75,10 @@ pub struct Latency {
     pub compute_split: ComputeSplit<Percentiles>,
     /// RX timestamp of the last set used to commands written.
     pub sensor_to_actuator: Percentiles,
-    /// Set written to command received, at the emulator.
-    pub emulator_round_trip_us: RoundTrip,
-}
-
-/// The emulator's round trip, µs.
-#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
-pub struct RoundTrip {
-    /// Median.
-    pub p50: f64,
-    /// 99th percentile.
-    pub p99: f64,
-    /// Largest.
-    pub max: f64,
+    /// Wake-up and sensor-to-actuator in doubling bins.
+    pub bins: LatencyBins,
+    /// Set written to its first command received, at the emulator.
+    pub emulator_round_trip: RoundTripFigures,
 }
 
 /// Faults of a run.
@@ -134,7 +125,6 @@ impl Report {
         let (overruns_before, failsafe_before) = armed.map_or((0, 0), |a| {
             (a.controller_overruns, a.controller_failsafe_entries)
         });
-        let [p50, p99, max] = emulator.round_trip_us;
         Report {
             bus,
             controller: spec.controller.clone(),
@@ -152,8 +142,9 @@ impl Report {
                 wake_up: suspd.wake_up,
                 compute: suspd.compute,
                 compute_split: suspd.compute_split,
+                bins: suspd.bins,
                 sensor_to_actuator: suspd.sensor_to_actuator,
-                emulator_round_trip_us: RoundTrip { p50, p99, max },
+                emulator_round_trip: emulator.round_trip,
             },
             faults: Faults {
                 overruns: suspd.overruns.saturating_sub(overruns_before),

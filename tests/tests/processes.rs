@@ -36,6 +36,8 @@ fn spec(name: &str, lockstep: bool, duration: Option<f64>) -> HilRun {
         seed: 1,
         duration,
         lockstep,
+        frame_triggered: false,
+        rate_hz: None,
         bus: Some("udp".into()),
         out: out_dir(name),
         bin_dir: sibling_binaries().unwrap(),

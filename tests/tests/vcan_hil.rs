@@ -29,6 +29,8 @@ fn spec(name: &str, lockstep: bool, duration: f64) -> HilRun {
         seed: 1,
         duration: Some(duration),
         lockstep,
+        frame_triggered: false,
+        rate_hz: None,
         bus: Some("vcan0".into()),
         out,
         bin_dir: sibling_binaries().unwrap(),

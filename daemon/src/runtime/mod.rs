@@ -1,10 +1,12 @@
-//! The daemon runtime: a receive thread, the control loop, a telemetry thread, signals.
+//! The daemon runtime: the control loop, a receive thread at a fixed rate, a telemetry
+//! thread, signals.
 //!
-//! The receive thread blocks on the bus and hands every frame, with its RX timestamp
-//! (kernel SO_TIMESTAMPNS on SocketCAN, else the receive time; both CLOCK_REALTIME), to the
-//! control thread through a bounded crossbeam channel. The control thread runs the
-//! [`ControllerCore`] on absolute deadlines (or when a STATE set is complete, for lockstep)
-//! and writes the COMMAND frames. Telemetry goes to its own thread through a bounded
+//! At a fixed rate the receive thread blocks on the bus and hands every frame, with its RX
+//! timestamp (kernel SO_TIMESTAMPNS on SocketCAN, else the receive time; both
+//! CLOCK_REALTIME), to the control thread through a bounded crossbeam channel, and the
+//! control thread runs the [`ControllerCore`] on absolute deadlines. Frame-triggered, the
+//! control thread reads the bus itself and runs a cycle as each STATE set completes. Either
+//! way it writes the COMMAND frames. Telemetry goes to its own thread through a bounded
 //! channel that drops rather than blocks. SIGTERM/SIGINT stop after a final zero-force
 //! command; SIGHUP reloads the law gains; SIGUSR1 logs the statistics.
 
@@ -12,6 +14,7 @@ pub mod clock;
 pub mod memory;
 pub mod phase;
 pub mod realtime;
+mod receive;
 pub mod schedule;
 pub mod stats;
 
@@ -20,8 +23,8 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, SystemTime};
 
-use canbus::{BusError, BusEvent, BusSpec, CanFrame, Transport};
-use crossbeam_channel::{Receiver, RecvTimeoutError, Sender, TrySendError};
+use canbus::{BusError, BusSpec, CanFrame, Transport};
+use crossbeam_channel::Receiver;
 use serde::{Deserialize, Serialize};
 use suspension_dbc::e2e::E2eConfig;
 
@@ -30,9 +33,9 @@ use crate::config::{Config, ConfigError, Pacing, Settings};
 use crate::controller::{ControllerCore, CoreConfig, DaemonState};
 use crate::frames::{FaultKind, Verdict};
 use crate::laws;
+use receive::{receive_loop, BusReader, Stamped};
 use schedule::{Clock, Monotonic, Schedule};
 use stats::{log_bins, percentiles, record, ComputeSplit, LogBins, LoopStats, Percentiles};
-use suspension_dbc::{FrameGroup, Message};
 
 /// Why the daemon could not run.
 #[derive(Debug, thiserror::Error)]
@@ -134,15 +137,7 @@ pub struct RealtimeReport {
     pub lock_memory: bool,
 }
 
-#[derive(Debug, Clone, Copy)]
-struct Stamped {
-    event: BusEvent,
-    stamp: SystemTime,
-    /// Receive time on CLOCK_MONOTONIC, for phase alignment.
-    mono_ns: u64,
-}
-
-enum Telemetry {
+pub(crate) enum Telemetry {
     State(DaemonState, u64),
     Overrun(u64),
     BusError(String),
@@ -152,47 +147,15 @@ enum Telemetry {
     Realtime(String),
 }
 
-fn receive_loop(
-    mut rx: Box<dyn Transport>,
-    out: Sender<Stamped>,
-    stop: Arc<AtomicBool>,
-    dropped: Arc<AtomicU64>,
-    telemetry: Sender<Telemetry>,
-) {
-    let mut last_error = String::new();
-    let mut sensor_group_seen = false;
-    while !stop.load(Ordering::Relaxed) {
-        match rx.recv_timeout(Duration::from_millis(50)) {
-            Ok(Some(r)) => {
-                if let (false, Some(frame)) = (sensor_group_seen, r.frame()) {
-                    if let Ok(m) = Message::from_frame(frame) {
-                        if m.spec().group == FrameGroup::Sensor {
-                            sensor_group_seen = true;
-                            let _ = telemetry.try_send(Telemetry::SensorGroupSeen(m.spec().id));
-                        }
-                    }
-                }
-                // Frames and error frames alike go to the loop: it counts and judges both.
-                let stamped = Stamped {
-                    event: r.event,
-                    stamp: r.kernel_timestamp.unwrap_or_else(SystemTime::now),
-                    mono_ns: clock::monotonic_ns(),
-                };
-                if let Err(TrySendError::Full(_)) = out.try_send(stamped) {
-                    dropped.fetch_add(1, Ordering::Relaxed);
-                }
-            }
-            Ok(None) => {}
-            Err(e) => {
-                let text = e.to_string();
-                if text != last_error {
-                    let _ = telemetry.try_send(Telemetry::BusError(text.clone()));
-                    last_error = text;
-                }
-                std::thread::sleep(Duration::from_millis(10));
-            }
-        }
-    }
+/// Where the control thread takes its frames from.
+enum Source {
+    /// Fixed rate: the receive thread's queue.
+    Queue {
+        frames: Receiver<Stamped>,
+        thread: std::thread::JoinHandle<()>,
+    },
+    /// Frame-triggered: the bus itself, read on the control thread.
+    Direct(BusReader),
 }
 
 /// Frames handed to the core between two cycles.
@@ -288,32 +251,36 @@ pub fn run(
     let law = laws::build(law_name, &config.laws, &config.vehicle, dt)?;
     let mut core = ControllerCore::new(law, core_config(config));
 
-    let (frame_tx, frame_rx) = crossbeam_channel::bounded::<Stamped>(FRAME_QUEUE);
     let (telemetry_tx, telemetry_rx) = crossbeam_channel::bounded::<Telemetry>(256);
     let dropped = Arc::new(AtomicU64::new(0));
-    let receiver = {
-        let (stop, dropped, telemetry, refused) = (
-            Arc::clone(&signals.stop),
-            Arc::clone(&dropped),
-            telemetry_tx.clone(),
-            telemetry_tx.clone(),
-        );
-        // The receive thread is on the hot path too: the control thread's SCHED_FIFO
-        // priority, or a set waits behind ordinary work under load.
-        let priority = settings.realtime.fifo_priority;
-        canbus::rt::spawn_hot(
-            "suspd-rx",
-            HOT_THREAD_STACK,
-            priority,
-            move |e| {
-                let _ = refused.try_send(Telemetry::Realtime(format!(
-                    "receive thread: SCHED_FIFO priority {} not set: {e}",
-                    priority.unwrap_or_default()
-                )));
-            },
-            move || receive_loop(rx, frame_tx, stop, dropped, telemetry),
-        )
-        .map_err(|e| RuntimeError::Thread("receive", e))?
+    let reader = BusReader::new(rx, telemetry_tx.clone());
+    let mut source = match config.daemon.pacing {
+        Pacing::FrameTriggered => Source::Direct(reader),
+        Pacing::FixedRate => {
+            let (frame_tx, frames) = crossbeam_channel::bounded::<Stamped>(FRAME_QUEUE);
+            let (stop, dropped, refused) = (
+                Arc::clone(&signals.stop),
+                Arc::clone(&dropped),
+                telemetry_tx.clone(),
+            );
+            // The receive thread is on the hot path too: the control thread's SCHED_FIFO
+            // priority, or a set waits behind ordinary work under load.
+            let priority = settings.realtime.fifo_priority;
+            let thread = canbus::rt::spawn_hot(
+                "suspd-rx",
+                HOT_THREAD_STACK,
+                priority,
+                move |e| {
+                    let _ = refused.try_send(Telemetry::Realtime(format!(
+                        "receive thread: SCHED_FIFO priority {} not set: {e}",
+                        priority.unwrap_or_default()
+                    )));
+                },
+                move || receive_loop(reader, frame_tx, stop, dropped),
+            )
+            .map_err(|e| RuntimeError::Thread("receive", e))?;
+            Source::Queue { frames, thread }
+        }
     };
     let telemetry = std::thread::Builder::new()
         .name("suspd-telemetry".into())
@@ -339,25 +306,24 @@ pub fn run(
     let mut intake = Intake::new();
     let allocations_before = alloc_count::thread_allocations();
     while !signals.stop.load(Ordering::Relaxed) {
-        let cycle_start = match config.daemon.pacing {
-            Pacing::FixedRate => {
+        let cycle_start = match &mut source {
+            Source::Queue { frames, .. } => {
                 let (woke, late) = schedule.wait(&clock);
                 record(&mut stats.wake, late);
-                while let Ok(stamped) = frame_rx.try_recv() {
+                while let Ok(stamped) = frames.try_recv() {
                     intake.take(stamped, &mut core, &clock);
                 }
                 woke
             }
-            Pacing::FrameTriggered => {
-                match frame_rx.recv_timeout(Duration::from_millis(100)) {
-                    Ok(stamped) => intake.take(stamped, &mut core, &clock),
-                    Err(RecvTimeoutError::Timeout) => continue,
-                    Err(RecvTimeoutError::Disconnected) => break,
-                }
+            Source::Direct(reader) => {
+                let Some(stamped) = reader.next(Duration::from_millis(100)) else {
+                    continue;
+                };
+                intake.take(stamped, &mut core, &clock);
                 while !core.has_fresh_set() {
-                    match frame_rx.try_recv() {
-                        Ok(stamped) => intake.take(stamped, &mut core, &clock),
-                        Err(_) => break,
+                    match reader.next(Duration::ZERO) {
+                        Some(stamped) => intake.take(stamped, &mut core, &clock),
+                        None => break,
                     }
                 }
                 if !core.has_fresh_set() {
@@ -430,7 +396,14 @@ pub fn run(
     }
     tracing::info!(cycles = core.cycles(), "stopped after a zero-force command");
     signals.stop.store(true, Ordering::Relaxed);
-    let _ = receiver.join();
+    // Every telemetry sender goes before the telemetry thread is joined: the reader too.
+    match source {
+        Source::Queue { thread, frames } => {
+            drop(frames);
+            let _ = thread.join();
+        }
+        Source::Direct(reader) => drop(reader),
+    }
     drop(telemetry_tx);
     let _ = telemetry.join();
     let faults = FaultKind::ALL

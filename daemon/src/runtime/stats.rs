@@ -38,7 +38,8 @@ pub struct LoopStats {
 /// The largest value kept, ns: longer waits are recorded as 1 s.
 const HIGHEST_NS: u64 = 1_000_000_000;
 
-fn histogram() -> Result<Histogram<u32>, hdrhistogram::CreationError> {
+/// An empty latency histogram, ns.
+pub fn histogram() -> Result<Histogram<u32>, hdrhistogram::CreationError> {
     // 1 ns .. 1 s at 3 significant digits: fixed size (about 80 KiB with 32-bit counts,
     // which hold 99 days of a 500 Hz loop in one bucket), so recording never allocates.
     Histogram::new_with_bounds(1, HIGHEST_NS, 3)

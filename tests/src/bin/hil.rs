@@ -9,6 +9,7 @@ use clap::{Parser, Subcommand};
 use hil::compare::{
     robustness, robustness_markdown, run_all, table_json, table_markdown, Bench, LawResult,
 };
+use hil::latency::{LatencySpec, Load};
 use hil::plot::{line_plot, Series};
 use hil::progress::Progress;
 use hil::realtime::RealtimePlan;
@@ -32,6 +33,33 @@ enum Command {
     /// bus (vcan0 when it is up, else CAN over UDP on loopback), drive the road, stop both,
     /// print metrics and latency, write DIR/report.json, the CAN log, the CSV and plots.
     Run(RunArgs),
+    /// Latency on one bus, machine, period, policy and priority, in turn: cyclictest (beside
+    /// the emulator driving an echo peer), the echo peer in suspd's place, suspd
+    /// frame-triggered, suspd at its fixed rate; writes DIR/latency.json, latency.md and
+    /// SVG histograms. Installs rt-tests (and stress-ng for --load cpu) when missing and root.
+    Latency(LatencyArgs),
+}
+
+#[derive(clap::Args, Debug)]
+struct LatencyArgs {
+    /// vcan0, can0, udp (loopback) or udp:LOCAL,PEER; default: vcan0 if up, else udp.
+    #[arg(long)]
+    bus: Option<String>,
+    /// Control rate (and cyclictest's rate), Hz.
+    #[arg(long, default_value_t = 500.0)]
+    rate: f64,
+    /// Length of each of the four stages, s.
+    #[arg(long, default_value_t = 10.0)]
+    duration: f64,
+    /// `cpu`: a CPU hog (stress-ng) on every core at the default scheduler throughout.
+    #[arg(long, value_enum, default_value_t = Load::Off)]
+    load: Load,
+    /// Output directory.
+    #[arg(long, default_value = "out/latency")]
+    out: PathBuf,
+    /// Every process at the default scheduler (by default SCHED_FIFO where permitted).
+    #[arg(long)]
+    no_rt: bool,
 }
 
 #[derive(clap::Args, Debug)]
@@ -208,6 +236,8 @@ fn hil_run(args: &RunArgs) -> Result<()> {
         seed: args.drive.seed,
         duration: args.drive.duration,
         lockstep: args.lockstep,
+        frame_triggered: false,
+        rate_hz: None,
         bus: args.bus.clone(),
         out: args.out.clone(),
         bin_dir: hil::hil_run::sibling_binaries()?,
@@ -298,6 +328,30 @@ fn hil_run(args: &RunArgs) -> Result<()> {
     Ok(())
 }
 
+fn latency(args: &LatencyArgs) -> Result<()> {
+    let spec = LatencySpec {
+        bus: args.bus.clone(),
+        rate_hz: args.rate,
+        duration_s: args.duration,
+        load: args.load,
+        out: args.out.clone(),
+        realtime: if args.no_rt {
+            RealtimePlan::off("--no-rt")
+        } else {
+            RealtimePlan::where_permitted()
+        },
+        bin_dir: hil::hil_run::sibling_binaries()?,
+    };
+    eprintln!("hil: {}", spec.realtime.note);
+    let report = hil::latency::run(&spec, |line| eprintln!("hil latency: {line}"))?;
+    print!("{}", hil::latency_markdown::markdown(&report));
+    println!(
+        "wrote {}/latency.json, latency.md and the *-wake-up.svg, *-sensor-to-actuator.svg histograms",
+        args.out.display()
+    );
+    Ok(())
+}
+
 /// Plots of this run's motion from its states.csv.
 fn plots_from_csv(dir: &Path) -> Result<()> {
     let path = dir.join("states.csv");
@@ -339,6 +393,7 @@ fn try_main() -> Result<()> {
     match Cli::parse().command {
         Command::Compare(args) => compare(&args),
         Command::Run(args) => hil_run(&args),
+        Command::Latency(args) => latency(&args),
     }
 }
 

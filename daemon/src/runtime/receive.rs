@@ -1,0 +1,98 @@
+//! Reading the bus: each frame or error frame stamped on receipt, SENSOR-group frames
+//! noticed once, receive errors reported once each. At a fixed rate a receive thread reads
+//! and queues to the control thread; frame-triggered, the control thread reads itself, so
+//! no thread hand-off sits between a set's last frame and its command.
+
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, SystemTime};
+
+use canbus::{BusEvent, Transport};
+use crossbeam_channel::{Sender, TrySendError};
+use suspension_dbc::{FrameGroup, Message};
+
+use super::{clock, Telemetry};
+
+/// A frame or error frame with its receive times.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Stamped {
+    pub(crate) event: BusEvent,
+    /// Kernel RX timestamp (SO_TIMESTAMPNS) on SocketCAN, else the receive time; both
+    /// CLOCK_REALTIME.
+    pub(crate) stamp: SystemTime,
+    /// Receive time on CLOCK_MONOTONIC, for phase alignment.
+    pub(crate) mono_ns: u64,
+}
+
+/// The receiving end of the bus.
+pub(crate) struct BusReader {
+    rx: Box<dyn Transport>,
+    telemetry: Sender<Telemetry>,
+    last_error: String,
+    sensor_group_seen: bool,
+}
+
+impl BusReader {
+    pub(crate) fn new(rx: Box<dyn Transport>, telemetry: Sender<Telemetry>) -> Self {
+        Self {
+            rx,
+            telemetry,
+            last_error: String::new(),
+            sensor_group_seen: false,
+        }
+    }
+
+    /// The next frame or error frame within `timeout`. A receive error is reported (once
+    /// while it repeats) and followed by a 10 ms pause, so a failed bus does not spin.
+    pub(crate) fn next(&mut self, timeout: Duration) -> Option<Stamped> {
+        match self.rx.recv_timeout(timeout) {
+            Ok(Some(r)) => {
+                let stamp = r.kernel_timestamp.unwrap_or_else(SystemTime::now);
+                let mono_ns = clock::monotonic_ns();
+                if let (false, Some(frame)) = (self.sensor_group_seen, r.frame()) {
+                    if let Ok(m) = Message::from_frame(frame) {
+                        if m.spec().group == FrameGroup::Sensor {
+                            self.sensor_group_seen = true;
+                            let _ = self
+                                .telemetry
+                                .try_send(Telemetry::SensorGroupSeen(m.spec().id));
+                        }
+                    }
+                }
+                // Frames and error frames alike go to the loop: it counts and judges both.
+                Some(Stamped {
+                    event: r.event,
+                    stamp,
+                    mono_ns,
+                })
+            }
+            Ok(None) => None,
+            Err(e) => {
+                let text = e.to_string();
+                if text != self.last_error {
+                    let _ = self.telemetry.try_send(Telemetry::BusError(text.clone()));
+                    self.last_error = text;
+                }
+                std::thread::sleep(Duration::from_millis(10));
+                None
+            }
+        }
+    }
+}
+
+/// The receive thread of the fixed-rate loop: reads until `stop`, queueing every frame;
+/// frames the full queue refuses are counted in `dropped`.
+pub(crate) fn receive_loop(
+    mut reader: BusReader,
+    out: Sender<Stamped>,
+    stop: Arc<AtomicBool>,
+    dropped: Arc<AtomicU64>,
+) {
+    while !stop.load(Ordering::Relaxed) {
+        if let Some(stamped) = reader.next(Duration::from_millis(50)) {
+            if let Err(TrySendError::Full(_)) = out.try_send(stamped) {
+                dropped.fetch_add(1, Ordering::Relaxed);
+            }
+        }
+    }
+}

@@ -1,0 +1,117 @@
+//! echo-peer: the latency anchor in suspd's place. It reads STATE frames and, the moment a
+//! set of four is in, writes a zero-force COMMAND pair: no decode, no checks, no law, one
+//! thread. What suspd adds on top of this is suspd's own cost.
+
+use std::io::Write;
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, SystemTime};
+
+use anyhow::{Context, Result};
+use canbus::BusSpec;
+use clap::Parser;
+use hil::echo::EchoSummary;
+use suspd::frames::CommandEncoder;
+use suspd::runtime::stats::{histogram, log_bins, percentiles, record};
+use suspd::Command;
+use suspension_dbc::{FrameGroup, Message};
+
+/// Answers every STATE set with a zero-force command at once; prints a JSON summary.
+#[derive(Parser, Debug)]
+#[command(version, about)]
+struct Cli {
+    /// Bus: vcan0, can0, or udp:LOCAL_ADDR:PORT,PEER_ADDR:PORT.
+    #[arg(long)]
+    bus: BusSpec,
+    /// SCHED_FIFO priority (1..=99); refused, it is a warning and the peer runs on.
+    #[arg(long, value_parser = clap::value_parser!(u8).range(1..=99))]
+    priority: Option<u8>,
+    /// Stop after this long without a frame, ms (or on SIGTERM).
+    #[arg(long, default_value_t = 5000)]
+    idle_ms: u64,
+    /// Write the summary here as well as to stdout.
+    #[arg(long, value_name = "FILE")]
+    stats: Option<std::path::PathBuf>,
+}
+
+fn try_main() -> Result<()> {
+    let cli = Cli::parse();
+    let stop = Arc::new(AtomicBool::new(false));
+    signal_hook::flag::register(signal_hook::consts::SIGTERM, Arc::clone(&stop))?;
+    signal_hook::flag::register(signal_hook::consts::SIGINT, Arc::clone(&stop))?;
+    let fifo_priority = cli
+        .priority
+        .and_then(|p| match canbus::rt::set_fifo_priority(p) {
+            Ok(()) => Some(p),
+            Err(e) => {
+                eprintln!("echo-peer: warning: SCHED_FIFO priority {p} not set ({e})");
+                None
+            }
+        });
+    let mut bus = canbus::open(&cli.bus).with_context(|| format!("open {}", cli.bus))?;
+    let mut encoder = CommandEncoder::new();
+    let mut latency = histogram()?;
+    let mut seen = 0u8;
+    let mut answered = 0u64;
+    let mut idle = Duration::ZERO;
+    println!("ready");
+    std::io::stdout().flush()?;
+    while !stop.load(Ordering::Relaxed) && idle < Duration::from_millis(cli.idle_ms) {
+        let received = match bus.recv_timeout(Duration::from_millis(50)) {
+            // SIGTERM interrupts the wait: the stop flag ends the loop.
+            Err(_) if stop.load(Ordering::Relaxed) => break,
+            other => other?,
+        };
+        let Some(r) = received else {
+            idle += Duration::from_millis(50);
+            continue;
+        };
+        // Stamped on receipt, as suspd's receive thread does.
+        let stamp = r.kernel_timestamp.unwrap_or_else(SystemTime::now);
+        idle = Duration::ZERO;
+        let Some(frame) = r.frame() else { continue };
+        let Ok(m) = Message::from_frame(frame) else {
+            continue;
+        };
+        if m.spec().group != FrameGroup::State {
+            continue;
+        }
+        seen |= 1 << (m.spec().id & 3);
+        if seen != 0b1111 {
+            continue;
+        }
+        seen = 0;
+        for f in encoder.encode(&Command::ZERO_FORCE) {
+            bus.send(&f)?;
+        }
+        bus.flush()?;
+        let age = SystemTime::now().duration_since(stamp).unwrap_or_default();
+        record(&mut latency, age.as_nanos() as u64);
+        answered += 1;
+    }
+    let summary = EchoSummary {
+        bus: cli.bus.to_string(),
+        fifo_priority,
+        sets_answered: answered,
+        sensor_to_actuator: percentiles(&latency),
+        sensor_to_actuator_bins: log_bins(&latency),
+    };
+    let json = serde_json::to_string_pretty(&summary)?;
+    if let Some(path) = &cli.stats {
+        std::fs::write(path, json.clone() + "\n")
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    println!("{json}");
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    match try_main() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("echo-peer: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

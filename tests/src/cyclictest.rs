@@ -1,0 +1,168 @@
+//! cyclictest (rt-tests) beside suspd: the command line that measures the same period,
+//! policy and priority, and its histogram output read back into the bench's figures.
+
+use suspd::runtime::stats::{LogBins, Percentiles};
+
+/// Longest latency cyclictest bins, µs; longer ones are counted as overflows at its max.
+pub const HISTOGRAM_US: u32 = 20_000;
+
+/// cyclictest's arguments: one thread, `period_us` apart, memory locked, for `seconds`, at
+/// SCHED_FIFO `priority` or the default scheduler. `--laptop` keeps it from holding
+/// /dev/cpu_dma_latency at 0, which would speed up every process's wake-up while it runs
+/// and not while suspd runs alone.
+pub fn args(period_us: u64, seconds: u64, priority: Option<u8>) -> Vec<String> {
+    let mut args = vec![
+        "--mlockall".to_string(),
+        "--laptop".into(),
+        "--quiet".into(),
+        format!("--interval={period_us}"),
+        format!("--duration={seconds}"),
+        format!("--histogram={HISTOGRAM_US}"),
+    ];
+    if let Some(p) = priority {
+        args.push(format!("--priority={p}"));
+        args.push("--policy=fifo".into());
+    }
+    args
+}
+
+/// What a cyclictest run measured: its wake-up latency.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Measured {
+    /// Wake-up minus the timer's expiry.
+    pub wake_up: Percentiles,
+    /// The same in doubling bins.
+    pub bins: LogBins,
+}
+
+/// Why cyclictest's output does not read.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum ParseError {
+    /// No histogram lines.
+    #[error("no histogram in cyclictest's output")]
+    NoHistogram,
+    /// No `# Max Latencies` line.
+    #[error("no \"# Max Latencies\" line in cyclictest's output")]
+    NoMax,
+    /// A line that should hold numbers does not.
+    #[error("cyclictest output line {0:?} does not read")]
+    BadLine(String),
+}
+
+fn number_after(line: &str, prefix: &str) -> Option<Result<u64, ParseError>> {
+    line.strip_prefix(prefix).map(|rest| {
+        rest.split_whitespace()
+            .next()
+            .and_then(|v| v.parse().ok())
+            .ok_or_else(|| ParseError::BadLine(line.to_string()))
+    })
+}
+
+/// Reads `cyclictest --histogram` output (one thread).
+pub fn parse(output: &str) -> Result<Measured, ParseError> {
+    let mut counts: Vec<(u64, u64)> = Vec::new();
+    let (mut max, mut overflows) = (None, 0u64);
+    for line in output.lines().map(str::trim) {
+        if let Some(v) = number_after(line, "# Max Latencies:") {
+            max = Some(v?);
+        } else if let Some(v) = number_after(line, "# Histogram Overflows:") {
+            overflows = v?;
+        } else if line.starts_with(|c: char| c.is_ascii_digit()) {
+            let mut fields = line.split_whitespace().map(str::parse::<u64>);
+            match (fields.next(), fields.next()) {
+                (Some(Ok(us)), Some(Ok(n))) => counts.push((us, n)),
+                _ => return Err(ParseError::BadLine(line.to_string())),
+            }
+        }
+    }
+    if counts.is_empty() {
+        return Err(ParseError::NoHistogram);
+    }
+    let max = max.ok_or(ParseError::NoMax)?;
+    if overflows > 0 {
+        counts.push((max, overflows));
+    }
+    counts.retain(|(_, n)| *n > 0);
+    let total: u64 = counts.iter().map(|(_, n)| n).sum();
+    let at = |q: f64| -> f64 {
+        let rank = ((q * total as f64).ceil() as u64).max(1);
+        let mut seen = 0;
+        for (us, n) in &counts {
+            seen += n;
+            if seen >= rank {
+                return *us as f64;
+            }
+        }
+        max as f64
+    };
+    let wake_up = Percentiles {
+        count: total,
+        p50_us: at(0.5),
+        p99_us: at(0.99),
+        p999_us: at(0.999),
+        max_us: max as f64,
+    };
+    let mut bins = LogBins {
+        upper_us: Vec::new(),
+        counts: Vec::new(),
+    };
+    let mut upper = 1u64;
+    loop {
+        let lower = if upper == 1 { 0 } else { upper / 2 + 1 };
+        bins.upper_us.push(upper as f64);
+        bins.counts.push(
+            counts
+                .iter()
+                .filter(|(us, _)| (lower..=upper).contains(us))
+                .map(|(_, n)| n)
+                .sum(),
+        );
+        if upper >= max {
+            break;
+        }
+        upper *= 2;
+    }
+    Ok(Measured { wake_up, bins })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const OUTPUT: &str = "# /dev/cpu_dma_latency set to 0us\n# Histogram\n000003 000010\n000005 000080\n000009 000009\n000000 000000\n# Total: 000000100\n# Min Latencies: 00003\n# Avg Latencies: 00005\n# Max Latencies: 00040\n# Histogram Overflows: 00001\n";
+
+    #[test]
+    fn percentiles_and_doubling_bins_from_the_histogram_with_overflows_at_the_max() {
+        let m = parse(OUTPUT).expect("reads");
+        assert_eq!(m.wake_up.count, 100);
+        assert_eq!(m.wake_up.p50_us, 5.0);
+        assert_eq!(m.wake_up.p99_us, 9.0);
+        assert_eq!(m.wake_up.p999_us, 40.0);
+        assert_eq!(m.wake_up.max_us, 40.0);
+        assert_eq!(m.bins.upper_us, [1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0]);
+        assert_eq!(m.bins.counts, [0, 0, 10, 80, 9, 0, 1]);
+    }
+
+    #[test]
+    fn output_without_a_histogram_or_a_max_is_an_error() {
+        assert_eq!(
+            parse("# Max Latencies: 00040\n"),
+            Err(ParseError::NoHistogram)
+        );
+        assert_eq!(parse("000003 000010\n"), Err(ParseError::NoMax));
+        assert!(matches!(
+            parse("000003 x\n# Max Latencies: 1\n"),
+            Err(ParseError::BadLine(_))
+        ));
+    }
+
+    #[test]
+    fn the_command_line_follows_the_plan() {
+        let fifo = args(2000, 5, Some(80));
+        assert!(fifo.contains(&"--interval=2000".to_string()));
+        assert!(fifo.contains(&"--priority=80".to_string()));
+        assert!(!args(2000, 5, None)
+            .iter()
+            .any(|a| a.starts_with("--priority")));
+    }
+}

@@ -1,0 +1,532 @@
+//! `hil latency`: on one bus, machine, period, policy and priority, in turn:
+//!
+//! 1. `cyclictest` while the emulator drives the echo peer (the machine's load is that of
+//!    the other stages);
+//! 2. the echo peer alone in suspd's place, driven by the emulator;
+//! 3. suspd (default law, STATE path) frame-triggered, driven by the emulator;
+//! 4. suspd at its fixed rate.
+//!
+//! Then `latency.json`, `latency.md` and SVG histograms of wake-up and sensor-to-actuator
+//! latency per stage. With `--load cpu` a CPU hog runs on every core at the default
+//! scheduler through all four.
+
+use std::collections::BTreeMap;
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::Duration;
+
+use plant_emulator::runtime::{RoundTripFigures, RunSummary};
+use serde::{Deserialize, Serialize};
+use suspd::runtime::stats::{ComputeSplit, LogBins, Percentiles};
+
+use crate::cyclictest;
+use crate::echo::EchoSummary;
+use crate::hil_run::{self, io, kill_term, log_file, wait_with_limit, HilError, HilRun};
+use crate::histogram_plot::histogram_plot;
+use crate::realtime::RealtimePlan;
+use crate::report::{Memory, Report};
+use crate::tools::{self, MissingTool};
+
+/// Which clock each figure is on.
+pub const CLOCKS: &str = "wake_up: timer expiry to wake-up, CLOCK_MONOTONIC (cyclictest's and suspd's own); compute: suspd's cycle start to commands written, CLOCK_MONOTONIC; sensor_to_actuator: RX timestamp of a set's last frame (kernel SO_TIMESTAMPNS on SocketCAN, receive time on UDP) to the command written, CLOCK_REALTIME, the same code path for the echo peer and suspd; round_trip: set written to its first command received, on the emulator's CLOCK_MONOTONIC";
+
+/// Why a latency run could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum LatencyError {
+    /// A process of a stage failed.
+    #[error(transparent)]
+    Hil(#[from] HilError),
+    /// cyclictest or stress-ng is missing.
+    #[error(transparent)]
+    Tool(#[from] MissingTool),
+    /// cyclictest's output does not read.
+    #[error("cyclictest: {0}")]
+    Cyclictest(#[from] cyclictest::ParseError),
+    /// A bad option.
+    #[error("{0}")]
+    Usage(String),
+}
+
+type Result<T, E = LatencyError> = std::result::Result<T, E>;
+
+/// Load beside the measurement.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Load {
+    /// Nothing else.
+    Off,
+    /// stress-ng's CPU hog on every core, default scheduler.
+    Cpu,
+}
+
+/// What to measure.
+#[derive(Debug, Clone)]
+pub struct LatencySpec {
+    /// As `hil run --bus`; none picks vcan0 when up, else UDP.
+    pub bus: Option<String>,
+    /// Control rate, Hz.
+    pub rate_hz: f64,
+    /// Length of each stage, s.
+    pub duration_s: f64,
+    /// Load beside it.
+    pub load: Load,
+    /// Output directory.
+    pub out: PathBuf,
+    /// Scheduling of every process.
+    pub realtime: RealtimePlan,
+    /// Directory of the suspd, plant-emulator and echo-peer binaries.
+    pub bin_dir: PathBuf,
+}
+
+/// One stage's figures; each present where it applies.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct Stage {
+    /// Timer expiry to wake-up.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub wake_up: Option<Percentiles>,
+    /// suspd's cycle start to commands written.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub compute: Option<Percentiles>,
+    /// RX timestamp to command written.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sensor_to_actuator: Option<Percentiles>,
+    /// Set written to command received, at the emulator.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub round_trip: Option<Percentiles>,
+}
+
+/// The four stages.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct Stages {
+    /// cyclictest beside the emulator and echo peer.
+    pub cyclictest: Stage,
+    /// The echo peer in suspd's place.
+    pub echo: Stage,
+    /// suspd, a cycle per set.
+    pub suspd_triggered: Stage,
+    /// suspd at its fixed rate.
+    pub suspd_fixed: Stage,
+}
+
+/// Ratios between stages.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Ratios {
+    /// suspd_fixed's wake-up p99 over cyclictest's.
+    pub wake_up_p99_suspd_over_cyclictest: Option<f64>,
+}
+
+/// Differences between stages, µs.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Differences {
+    /// suspd_triggered minus echo, sensor-to-actuator p99.
+    pub sensor_to_actuator_p99_us: Option<f64>,
+    /// suspd_triggered minus echo, round-trip p99.
+    pub round_trip_p99_us: Option<f64>,
+}
+
+/// The machine measured on.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Machine {
+    /// CPU model.
+    pub cpu: String,
+    /// CPUs this process may use.
+    pub cpus: usize,
+    /// Kernel release.
+    pub kernel: String,
+}
+
+/// How suspd's stages went besides their latency.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct SuspdRun {
+    /// Overruns on the road.
+    pub overruns: u64,
+    /// Failsafe entries on the road.
+    pub failsafe_entries: u64,
+    /// Actuator watchdog trips, simulated s.
+    pub watchdog_trips_s: Vec<f64>,
+    /// Compute time by part.
+    pub compute_split: ComputeSplit<Percentiles>,
+    /// Memory and allocations.
+    pub memory: Memory,
+}
+
+/// `latency.json`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct LatencyReport {
+    /// The machine.
+    pub machine: Machine,
+    /// The bus, described.
+    pub bus: String,
+    /// Control rate, Hz.
+    pub rate_hz: f64,
+    /// Length of each stage, s.
+    pub duration_s: f64,
+    /// Load beside the measurement.
+    pub load: Load,
+    /// `SCHED_FIFO` or `SCHED_OTHER`.
+    pub policy: String,
+    /// SCHED_FIFO priority of the measured thread in every stage.
+    pub priority: Option<u8>,
+    /// The emulator's.
+    pub emulator_priority: Option<u8>,
+    /// [`CLOCKS`].
+    pub clocks: String,
+    /// suspd_fixed's `daemon.sensor_wait`: each cycle aims to run this share of a period
+    /// after its set arrives.
+    pub suspd_fixed_sensor_wait: f64,
+    /// Per stage.
+    pub stages: Stages,
+    /// Between stages.
+    pub ratios: Ratios,
+    /// Between stages.
+    pub differences: Differences,
+    /// The two suspd stages' faults, compute split and memory.
+    pub suspd: BTreeMap<String, SuspdRun>,
+}
+
+fn machine() -> Machine {
+    let cpuinfo = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
+    let cpu = cpuinfo
+        .lines()
+        .find(|l| l.starts_with("model name"))
+        .and_then(|l| l.split(':').nth(1))
+        .map_or_else(|| "unknown".to_string(), |m| m.trim().to_string());
+    Machine {
+        cpu,
+        cpus: suspd::runtime::realtime::allowed_cpus().len(),
+        kernel: std::fs::read_to_string("/proc/sys/kernel/osrelease")
+            .map(|s| s.trim().to_string())
+            .unwrap_or_default(),
+    }
+}
+
+fn round_trip(r: &RoundTripFigures) -> Option<Percentiles> {
+    (r.count > 0).then_some(Percentiles {
+        count: r.count,
+        p50_us: r.p50_us,
+        p99_us: r.p99_us,
+        p999_us: r.p999_us,
+        max_us: r.max_us,
+    })
+}
+
+fn present(p: Percentiles) -> Option<Percentiles> {
+    (p.count > 0).then_some(p)
+}
+
+/// A child killed when dropped: the CPU hog, and any stage process left on an error.
+struct Reaped(Child);
+
+impl Drop for Reaped {
+    fn drop(&mut self) {
+        kill_term(&self.0);
+        if wait_with_limit(&mut self.0, Duration::from_secs(3)).is_err() {
+            let _ = self.0.kill();
+        }
+    }
+}
+
+fn spawn(cmd: &mut Command, what: &str) -> Result<Reaped> {
+    Ok(Reaped(
+        cmd.spawn().map_err(io(format!("cannot start {what}")))?,
+    ))
+}
+
+fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
+    let text =
+        std::fs::read_to_string(path).map_err(io(format!("cannot read {}", path.display())))?;
+    serde_json::from_str(&text).map_err(|error| {
+        HilError::Summary {
+            path: path.to_path_buf(),
+            error,
+        }
+        .into()
+    })
+}
+
+/// What an echo stage measured.
+struct EchoStage {
+    echo: EchoSummary,
+    emulator: RunSummary,
+    cyclictest: Option<cyclictest::Measured>,
+    bus: String,
+}
+
+/// The emulator drives the echo peer for the stage's length; cyclictest beside them when
+/// given.
+fn echo_stage(spec: &LatencySpec, dir: &Path, cyclictest_bin: Option<&Path>) -> Result<EchoStage> {
+    std::fs::create_dir_all(dir).map_err(io(format!("cannot create {}", dir.display())))?;
+    let (peer_bus, emulator_bus, described) = hil_run::choose_bus(spec.bus.as_deref())?;
+    let mut peer_cmd = Command::new(spec.bin_dir.join("echo-peer"));
+    peer_cmd
+        .args(["--bus", &peer_bus])
+        .arg("--stats")
+        .arg(dir.join("echo.json"))
+        .stdout(Stdio::piped())
+        .stderr(log_file(dir, "echo-peer.log")?);
+    if let Some(p) = spec.realtime.suspd_priority {
+        peer_cmd.args(["--priority", &p.to_string()]);
+    }
+    let mut peer = spawn(&mut peer_cmd, "echo-peer")?;
+    let mut ready = String::new();
+    if let Some(stdout) = peer.0.stdout.take() {
+        BufReader::new(stdout)
+            .read_line(&mut ready)
+            .map_err(io("echo-peer's stdout"))?;
+    }
+    if ready.trim() != "ready" {
+        let status = wait_with_limit(&mut peer.0, Duration::from_secs(2))?;
+        return Err(HilError::Process {
+            name: "echo-peer",
+            what: "did not start",
+            status,
+            log: std::fs::read_to_string(dir.join("echo-peer.log")).unwrap_or_default(),
+        }
+        .into());
+    }
+    let seconds = spec.duration_s.ceil() as u64;
+    let period_us = (1e6 / spec.rate_hz).round() as u64;
+    let cyclictest_run = match cyclictest_bin {
+        Some(bin) => {
+            let out = std::fs::File::create(dir.join("cyclictest.txt"))
+                .map_err(io("cannot create cyclictest.txt"))?;
+            let mut cmd = Command::new(bin);
+            cmd.args(cyclictest::args(
+                period_us,
+                seconds,
+                spec.realtime.suspd_priority,
+            ))
+            .stdout(out)
+            .stderr(log_file(dir, "cyclictest.log")?);
+            Some(spawn(&mut cmd, "cyclictest")?)
+        }
+        None => None,
+    };
+    let mut emulator_cmd = Command::new(spec.bin_dir.join("plant-emulator"));
+    emulator_cmd
+        .args(["run", "--bus", &emulator_bus, "--road", "paper-bumps"])
+        .args(["--duration", &seconds.to_string()])
+        .args(["--rate", &spec.rate_hz.to_string()])
+        .args(spec.realtime.emulator_args())
+        .arg("--out")
+        .arg(dir)
+        .stdout(Stdio::null())
+        .stderr(log_file(dir, "emulator.log")?);
+    let mut emulator = spawn(&mut emulator_cmd, "plant-emulator")?;
+    let status = wait_with_limit(&mut emulator.0, Duration::from_secs(seconds + 60))?;
+    if !status.success() {
+        return Err(HilError::Process {
+            name: "plant-emulator",
+            what: "failed",
+            status,
+            log: std::fs::read_to_string(dir.join("emulator.log")).unwrap_or_default(),
+        }
+        .into());
+    }
+    kill_term(&peer.0);
+    wait_with_limit(&mut peer.0, Duration::from_secs(5))?;
+    let cyclictest = match cyclictest_run {
+        Some(mut run) => {
+            wait_with_limit(&mut run.0, Duration::from_secs(seconds + 30))?;
+            let text = std::fs::read_to_string(dir.join("cyclictest.txt"))
+                .map_err(io("cannot read cyclictest.txt"))?;
+            Some(cyclictest::parse(&text)?)
+        }
+        None => None,
+    };
+    Ok(EchoStage {
+        echo: read_json(&dir.join("echo.json"))?,
+        emulator: read_json(&dir.join("emulator.json"))?,
+        cyclictest,
+        bus: described,
+    })
+}
+
+fn suspd_stage(spec: &LatencySpec, dir: &Path, frame_triggered: bool) -> Result<Report> {
+    let run = HilRun {
+        controller: suspd::config::Config::default().daemon.controller,
+        road: "paper-bumps".into(),
+        speed: 20.0,
+        seed: 1,
+        duration: Some(spec.duration_s),
+        rate_hz: Some(spec.rate_hz),
+        lockstep: false,
+        frame_triggered,
+        bus: spec.bus.clone(),
+        out: dir.to_path_buf(),
+        bin_dir: spec.bin_dir.clone(),
+        realtime: spec.realtime.clone(),
+    };
+    Ok(hil_run::run(
+        &run,
+        hil_run::choose_bus(spec.bus.as_deref())?,
+        |_| {},
+    )?)
+}
+
+fn suspd_figures(report: &Report) -> (Stage, SuspdRun) {
+    let l = &report.latency;
+    let stage = Stage {
+        wake_up: present(l.wake_up),
+        compute: present(l.compute),
+        sensor_to_actuator: present(l.sensor_to_actuator),
+        round_trip: round_trip(&l.emulator_round_trip),
+    };
+    let run = SuspdRun {
+        overruns: report.faults.overruns,
+        failsafe_entries: report.faults.failsafe_entries,
+        watchdog_trips_s: report.faults.watchdog_trips_s.clone(),
+        compute_split: l.compute_split.clone(),
+        memory: report.memory,
+    };
+    (stage, run)
+}
+
+/// Runs the four stages and writes `latency.json`, `latency.md` and the histograms;
+/// `say` hears a line as each stage starts.
+pub fn run(spec: &LatencySpec, mut say: impl FnMut(&str)) -> Result<LatencyReport> {
+    if !(spec.rate_hz.is_finite() && spec.rate_hz > 0.0 && spec.rate_hz <= 1000.0) {
+        return Err(LatencyError::Usage(format!(
+            "--rate {} must lie in (0, 1000] Hz",
+            spec.rate_hz
+        )));
+    }
+    if !(spec.duration_s.is_finite() && spec.duration_s >= 1.0 && spec.duration_s <= 86_400.0) {
+        return Err(LatencyError::Usage(format!(
+            "--duration {} must lie in [1, 86400] s",
+            spec.duration_s
+        )));
+    }
+    let out = &spec.out;
+    std::fs::create_dir_all(out).map_err(io(format!("cannot create {}", out.display())))?;
+    let cyclictest_bin = tools::ensure("cyclictest", "rt-tests")?;
+    let _hog = match spec.load {
+        Load::Off => None,
+        Load::Cpu => {
+            let stress = tools::ensure("stress-ng", "stress-ng")?;
+            say("CPU hog: stress-ng --cpu 0 (every core), default scheduler, for all stages");
+            let mut cmd = Command::new(stress);
+            cmd.args(["--cpu", "0", "--quiet"])
+                .stdout(Stdio::null())
+                .stderr(log_file(out, "stress-ng.log")?);
+            Some(spawn(&mut cmd, "stress-ng")?)
+        }
+    };
+    let mut stages = Stages::default();
+    let mut bins: Vec<(&str, &str, LogBins)> = Vec::new();
+
+    say("1/4 cyclictest, beside the emulator driving the echo peer");
+    let first = echo_stage(spec, &out.join("cyclictest"), Some(&cyclictest_bin))?;
+    if let Some(c) = &first.cyclictest {
+        stages.cyclictest.wake_up = Some(c.wake_up);
+        bins.push(("cyclictest", "wake-up", c.bins.clone()));
+    }
+
+    say("2/4 the echo peer in suspd's place");
+    let echo = echo_stage(spec, &out.join("echo"), None)?;
+    stages.echo.sensor_to_actuator = present(echo.echo.sensor_to_actuator);
+    stages.echo.round_trip = round_trip(&echo.emulator.round_trip);
+    bins.push((
+        "echo",
+        "sensor-to-actuator",
+        echo.echo.sensor_to_actuator_bins.clone(),
+    ));
+
+    let mut suspd = BTreeMap::new();
+    say("3/4 suspd, frame-triggered");
+    let triggered = suspd_stage(spec, &out.join("suspd_triggered"), true)?;
+    let (stage, run) = suspd_figures(&triggered);
+    stages.suspd_triggered = stage;
+    suspd.insert("suspd_triggered".to_string(), run);
+    bins.push((
+        "suspd_triggered",
+        "sensor-to-actuator",
+        triggered.latency.bins.sensor_to_actuator.clone(),
+    ));
+
+    say("4/4 suspd at its fixed rate");
+    let fixed = suspd_stage(spec, &out.join("suspd_fixed"), false)?;
+    let (stage, run) = suspd_figures(&fixed);
+    stages.suspd_fixed = stage;
+    suspd.insert("suspd_fixed".to_string(), run);
+    bins.push(("suspd_fixed", "wake-up", fixed.latency.bins.wake_up.clone()));
+    bins.push((
+        "suspd_fixed",
+        "sensor-to-actuator",
+        fixed.latency.bins.sensor_to_actuator.clone(),
+    ));
+
+    let p99 = |s: &Option<Percentiles>| s.map(|p| p.p99_us);
+    let ratio = match (
+        p99(&stages.suspd_fixed.wake_up),
+        p99(&stages.cyclictest.wake_up),
+    ) {
+        (Some(a), Some(b)) if b > 0.0 => Some(a / b),
+        _ => None,
+    };
+    let diff =
+        |a: &Option<Percentiles>, b: &Option<Percentiles>| p99(a).zip(p99(b)).map(|(a, b)| a - b);
+    let report = LatencyReport {
+        machine: machine(),
+        bus: echo.bus,
+        rate_hz: spec.rate_hz,
+        duration_s: spec.duration_s,
+        load: spec.load,
+        policy: if spec.realtime.suspd_priority.is_some() {
+            "SCHED_FIFO"
+        } else {
+            "SCHED_OTHER"
+        }
+        .into(),
+        priority: spec.realtime.suspd_priority,
+        emulator_priority: spec.realtime.emulator_priority,
+        clocks: CLOCKS.into(),
+        suspd_fixed_sensor_wait: suspd::config::Config::default().daemon.sensor_wait,
+        ratios: Ratios {
+            wake_up_p99_suspd_over_cyclictest: ratio,
+        },
+        differences: Differences {
+            sensor_to_actuator_p99_us: diff(
+                &stages.suspd_triggered.sensor_to_actuator,
+                &stages.echo.sensor_to_actuator,
+            ),
+            round_trip_p99_us: diff(&stages.suspd_triggered.round_trip, &stages.echo.round_trip),
+        },
+        stages,
+        suspd,
+    };
+    write(out, "latency.json", &json(&report)?)?;
+    write(
+        out,
+        "latency.md",
+        &crate::latency_markdown::markdown(&report),
+    )?;
+    for (stage, what, b) in &bins {
+        let svg = histogram_plot(
+            &format!("{stage}: {what} latency"),
+            "µs (bin upper edge)",
+            b,
+        );
+        write(out, &format!("{stage}-{what}.svg"), &svg)?;
+    }
+    Ok(report)
+}
+
+fn json(report: &LatencyReport) -> Result<String> {
+    serde_json::to_string_pretty(report)
+        .map(|s| s + "\n")
+        .map_err(|error| {
+            HilError::Summary {
+                path: PathBuf::from("latency.json"),
+                error,
+            }
+            .into()
+        })
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> Result<()> {
+    let path = dir.join(name);
+    std::fs::write(&path, text).map_err(io(format!("cannot write {}", path.display())))?;
+    Ok(())
+}

@@ -26,6 +26,26 @@ pub fn set_fifo_priority(_priority: u8) -> std::io::Result<()> {
     ))
 }
 
+/// Pins the calling thread (and the threads it starts afterwards, which inherit the mask)
+/// to `cpu`.
+#[cfg(target_os = "linux")]
+pub fn pin_to_cpu(cpu: usize) -> std::io::Result<()> {
+    use nix::sched::{sched_setaffinity, CpuSet};
+    let mut set = CpuSet::new();
+    set.set(cpu)
+        .and_then(|()| sched_setaffinity(nix::unistd::Pid::from_raw(0), &set))
+        .map_err(std::io::Error::from)
+}
+
+/// CPU affinity is Linux's here; elsewhere the request is refused.
+#[cfg(not(target_os = "linux"))]
+pub fn pin_to_cpu(_cpu: usize) -> std::io::Result<()> {
+    Err(std::io::Error::new(
+        std::io::ErrorKind::Unsupported,
+        "CPU affinity needs Linux",
+    ))
+}
+
 /// Whether this process may use SCHED_FIFO: tried on a short-lived thread, so the caller's
 /// own scheduling is untouched. The error says why not.
 pub fn fifo_permitted() -> std::io::Result<()> {
@@ -75,6 +95,25 @@ mod tests {
                 .expect_err("out of range");
             assert_eq!(e.raw_os_error(), Some(libc::EINVAL), "priority {p}: {e}");
         }
+    }
+
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn a_thread_pinned_to_a_cpu_it_may_use_runs_there_only() {
+        let allowed = nix::sched::sched_getaffinity(nix::unistd::Pid::from_raw(0)).expect("mask");
+        let cpu = (0..nix::sched::CpuSet::count())
+            .find(|c| allowed.is_set(*c).unwrap_or(false))
+            .expect("some CPU");
+        let mask = std::thread::spawn(move || {
+            pin_to_cpu(cpu).expect("pinned");
+            nix::sched::sched_getaffinity(nix::unistd::Pid::from_raw(0)).expect("mask")
+        })
+        .join()
+        .expect("joined");
+        let set: Vec<usize> = (0..nix::sched::CpuSet::count())
+            .filter(|c| mask.is_set(*c).unwrap_or(false))
+            .collect();
+        assert_eq!(set, [cpu]);
     }
 
     #[test]

@@ -72,7 +72,8 @@ pub struct RealtimeSection {
     pub priority: u8,
     /// mlockall(MCL_CURRENT | MCL_FUTURE).
     pub lock_memory: bool,
-    /// CPU to pin the control thread to; none leaves it free.
+    /// CPU to pin the daemon's threads to (receive, control, telemetry); none leaves them
+    /// free.
     pub cpu: Option<usize>,
     /// Timer slack of the control thread, ns.
     pub timer_slack_ns: u64,

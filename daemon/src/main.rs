@@ -48,6 +48,9 @@ struct Cli {
     /// Lock all memory with mlockall (overrides realtime.lock_memory).
     #[arg(long, conflicts_with = "no_rt")]
     lock_memory: bool,
+    /// Pin the daemon's threads to this CPU (overrides realtime.cpu).
+    #[arg(long, value_name = "CPU")]
+    cpu: Option<usize>,
     /// No real-time priority and no locked memory, whatever the configuration says.
     #[arg(long)]
     no_rt: bool,
@@ -104,6 +107,9 @@ fn try_main() -> Result<()> {
     }
     if let Some(priority) = cli.priority {
         config.realtime.priority = priority;
+    }
+    if let Some(cpu) = cli.cpu {
+        config.realtime.cpu = Some(cpu);
     }
     if cli.lock_memory {
         config.realtime.lock_memory = true;

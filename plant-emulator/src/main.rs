@@ -115,6 +115,9 @@ enum Command {
         /// the run goes on at the default scheduler.
         #[arg(long, value_name = "N", value_parser = clap::value_parser!(u8).range(1..=99))]
         priority: Option<u8>,
+        /// Pin the emulator to this CPU; refused, it is a warning and the run goes on.
+        #[arg(long, value_name = "CPU")]
+        cpu: Option<usize>,
         #[command(flatten)]
         car: CarArgs,
     },
@@ -197,6 +200,7 @@ fn try_main() -> Result<()> {
             measurements,
             out,
             priority,
+            cpu,
             car,
         } => {
             anyhow::ensure!(
@@ -241,6 +245,7 @@ fn try_main() -> Result<()> {
                 command_timeout: std::time::Duration::from_millis(200),
                 arm_timeout,
                 fifo_priority: priority,
+                cpu,
             };
             let summary = plant_emulator::runtime::run(node, cycles, &config, stop)?;
             println!("{}", serde_json::to_string(&summary)?);

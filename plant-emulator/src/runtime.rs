@@ -35,6 +35,8 @@ pub struct RunConfig {
     pub arm_timeout: Option<f64>,
     /// SCHED_FIFO priority of the cycle thread.
     pub fifo_priority: Option<u8>,
+    /// CPU to pin the cycle thread to.
+    pub cpu: Option<usize>,
 }
 
 /// Why a run stopped short.
@@ -259,6 +261,11 @@ pub fn run(
     config: &RunConfig,
     stop: Arc<AtomicBool>,
 ) -> Result<RunSummary, RunError> {
+    if let Some(cpu) = config.cpu {
+        if let Err(e) = canbus::rt::pin_to_cpu(cpu) {
+            eprintln!("plant-emulator: warning: CPU affinity {cpu} not set ({e})");
+        }
+    }
     let fifo_priority = config.fifo_priority.and_then(|p| match canbus::rt::set_fifo_priority(p) {
         Ok(()) => Some(p),
         Err(e) => {

@@ -7,10 +7,10 @@ use suspd::runtime::stats::{LogBins, Percentiles};
 pub const HISTOGRAM_US: u32 = 20_000;
 
 /// cyclictest's arguments: one thread, `period_us` apart, memory locked, for `seconds`, at
-/// SCHED_FIFO `priority` or the default scheduler. `--laptop` keeps it from holding
+/// SCHED_FIFO `priority` or the default scheduler, on `cpu` when given (suspd's). `--laptop` keeps it from holding
 /// /dev/cpu_dma_latency at 0, which would speed up every process's wake-up while it runs
 /// and not while suspd runs alone.
-pub fn args(period_us: u64, seconds: u64, priority: Option<u8>) -> Vec<String> {
+pub fn args(period_us: u64, seconds: u64, priority: Option<u8>, cpu: Option<usize>) -> Vec<String> {
     let mut args = vec![
         "--mlockall".to_string(),
         "--laptop".into(),
@@ -22,6 +22,9 @@ pub fn args(period_us: u64, seconds: u64, priority: Option<u8>) -> Vec<String> {
     if let Some(p) = priority {
         args.push(format!("--priority={p}"));
         args.push("--policy=fifo".into());
+    }
+    if let Some(cpu) = cpu {
+        args.push(format!("--affinity={cpu}"));
     }
     args
 }
@@ -158,11 +161,13 @@ mod tests {
 
     #[test]
     fn the_command_line_follows_the_plan() {
-        let fifo = args(2000, 5, Some(80));
+        let fifo = args(2000, 5, Some(80), Some(1));
         assert!(fifo.contains(&"--interval=2000".to_string()));
         assert!(fifo.contains(&"--priority=80".to_string()));
-        assert!(!args(2000, 5, None)
+        assert!(fifo.contains(&"--affinity=1".to_string()));
+        let plain = args(2000, 5, None, None);
+        assert!(!plain
             .iter()
-            .any(|a| a.starts_with("--priority")));
+            .any(|a| a.starts_with("--priority") || a.starts_with("--affinity")));
     }
 }

@@ -24,6 +24,7 @@ use crate::cyclictest;
 use crate::echo::EchoSummary;
 use crate::hil_run::{self, io, kill_term, log_file, wait_with_limit, HilError, HilRun};
 use crate::histogram_plot::histogram_plot;
+use crate::load::{CpuHog, Load, LoadError};
 use crate::realtime::RealtimePlan;
 use crate::report::{Memory, Report};
 use crate::tools::{self, MissingTool};
@@ -37,9 +38,12 @@ pub enum LatencyError {
     /// A process of a stage failed.
     #[error(transparent)]
     Hil(#[from] HilError),
-    /// cyclictest or stress-ng is missing.
+    /// cyclictest is missing.
     #[error(transparent)]
     Tool(#[from] MissingTool),
+    /// The load would not start.
+    #[error(transparent)]
+    Load(#[from] LoadError),
     /// cyclictest's output does not read.
     #[error("cyclictest: {0}")]
     Cyclictest(#[from] cyclictest::ParseError),
@@ -49,16 +53,6 @@ pub enum LatencyError {
 }
 
 type Result<T, E = LatencyError> = std::result::Result<T, E>;
-
-/// Load beside the measurement.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum Load {
-    /// Nothing else.
-    Off,
-    /// stress-ng's CPU hog on every core, default scheduler.
-    Cpu,
-}
 
 /// What to measure.
 #[derive(Debug, Clone)]
@@ -170,6 +164,8 @@ pub struct LatencyReport {
     pub priority: Option<u8>,
     /// The emulator's.
     pub emulator_priority: Option<u8>,
+    /// The CPU every measured process was pinned to.
+    pub cpu: Option<usize>,
     /// [`CLOCKS`].
     pub clocks: String,
     /// suspd_fixed's `daemon.sensor_wait`: each cycle aims to run this share of a period
@@ -265,9 +261,7 @@ fn echo_stage(spec: &LatencySpec, dir: &Path, cyclictest_bin: Option<&Path>) -> 
         .arg(dir.join("echo.json"))
         .stdout(Stdio::piped())
         .stderr(log_file(dir, "echo-peer.log")?);
-    if let Some(p) = spec.realtime.suspd_priority {
-        peer_cmd.args(["--priority", &p.to_string()]);
-    }
+    peer_cmd.args(spec.realtime.echo_args());
     let mut peer = spawn(&mut peer_cmd, "echo-peer")?;
     let mut ready = String::new();
     if let Some(stdout) = peer.0.stdout.take() {
@@ -296,6 +290,7 @@ fn echo_stage(spec: &LatencySpec, dir: &Path, cyclictest_bin: Option<&Path>) -> 
                 period_us,
                 seconds,
                 spec.realtime.suspd_priority,
+                spec.realtime.cpu,
             ))
             .stdout(out)
             .stderr(log_file(dir, "cyclictest.log")?);
@@ -401,18 +396,10 @@ pub fn run(spec: &LatencySpec, mut say: impl FnMut(&str)) -> Result<LatencyRepor
     let out = &spec.out;
     std::fs::create_dir_all(out).map_err(io(format!("cannot create {}", out.display())))?;
     let cyclictest_bin = tools::ensure("cyclictest", "rt-tests")?;
-    let _hog = match spec.load {
-        Load::Off => None,
-        Load::Cpu => {
-            let stress = tools::ensure("stress-ng", "stress-ng")?;
-            say("CPU hog: stress-ng --cpu 0 (every core), default scheduler, for all stages");
-            let mut cmd = Command::new(stress);
-            cmd.args(["--cpu", "0", "--quiet"])
-                .stdout(Stdio::null())
-                .stderr(log_file(out, "stress-ng.log")?);
-            Some(spawn(&mut cmd, "stress-ng")?)
-        }
-    };
+    let _hog = CpuHog::start(spec.load, out)?;
+    if spec.load == Load::Cpu {
+        say("CPU hog: stress-ng --cpu 0 (every core), default scheduler, for all stages");
+    }
     let mut stages = Stages::default();
     let mut bins: Vec<(&str, &str, LogBins)> = Vec::new();
 
@@ -481,6 +468,7 @@ pub fn run(spec: &LatencySpec, mut say: impl FnMut(&str)) -> Result<LatencyRepor
         .into(),
         priority: spec.realtime.suspd_priority,
         emulator_priority: spec.realtime.emulator_priority,
+        cpu: spec.realtime.cpu,
         clocks: CLOCKS.into(),
         suspd_fixed_sensor_wait: suspd::config::Config::default().daemon.sensor_wait,
         ratios: Ratios {

@@ -33,7 +33,7 @@ pub fn markdown(r: &LatencyReport) -> String {
     let _ = writeln!(out, "# Latency: cyclictest, echo peer and suspd\n");
     let _ = writeln!(
         out,
-        "{} ({} CPUs), kernel {}; bus: {}; {} Hz; {} s a stage; load: {:?}; {} priority {} (emulator {}).\n",
+        "{} ({} CPUs), kernel {}; bus: {}; {} Hz; {} s a stage; load: {:?}; {} priority {} (emulator {}); pinned to CPU {}.\n",
         r.machine.cpu,
         r.machine.cpus,
         r.machine.kernel,
@@ -44,6 +44,7 @@ pub fn markdown(r: &LatencyReport) -> String {
         r.policy,
         r.priority.map_or_else(|| "-".into(), |p| p.to_string()),
         r.emulator_priority.map_or_else(|| "-".into(), |p| p.to_string()),
+        r.cpu.map_or_else(|| "none".into(), |c| c.to_string()),
     );
     let _ = writeln!(
         out,

@@ -18,6 +18,7 @@ pub mod hil_run;
 pub mod histogram_plot;
 pub mod latency;
 pub mod latency_markdown;
+pub mod load;
 pub mod lockstep;
 pub mod numbered;
 pub mod paper;

@@ -18,6 +18,8 @@ use suspension_dbc::{CmdMode, Message};
 
 #[path = "util/foreign_frames.rs"]
 mod foreign_frames;
+#[path = "util/latency_json.rs"]
+mod latency_json;
 #[path = "util/sensor_faults.rs"]
 mod sensor_faults;
 use sensor_faults::start_suspd;
@@ -110,6 +112,15 @@ fn real_time_between_processes_has_at_most_one_failsafe_and_without_one_stays_wi
     // is not the in-process run: the 5 % holds for the runs without.
     let failsafe = report["faults"]["failsafe_entries"].as_u64().unwrap();
     eprintln!("{}", report["realtime"]);
+    // Each process states the priority it got: the plan's, where the machine permits it.
+    assert_eq!(
+        report["realtime"]["suspd_priority"],
+        serde_json::json!(spec.realtime.suspd_priority)
+    );
+    assert_eq!(
+        report["realtime"]["emulator_priority"],
+        serde_json::json!(spec.realtime.emulator_priority)
+    );
     assert!(
         failsafe <= 1,
         "{failsafe} failsafe entries on the road: {}",
@@ -574,4 +585,64 @@ fn the_receive_and_control_threads_run_at_the_configured_fifo_priority() {
         assert_eq!(policy("suspd-rx"), (SCHED_FIFO, 10), "receive thread");
     }
     assert_eq!(policy("suspd-telemetry").0, 0, "telemetry stays ordinary");
+}
+
+#[test]
+fn under_a_cpu_hog_at_real_time_priority_the_demo_has_at_most_one_failsafe_and_without_one_stays_within_1_percent(
+) {
+    let _serial = serial();
+    let spec = spec("run-under-load", false, None);
+    assert!(
+        spec.realtime.suspd_priority.is_some(),
+        "this test needs SCHED_FIFO (root or CAP_SYS_NICE): {}",
+        spec.realtime.note
+    );
+    std::fs::create_dir_all(&spec.out).unwrap();
+    let report = {
+        let _hog = hil::load::CpuHog::start(hil::load::Load::Cpu, &spec.out).unwrap();
+        serde_json::to_value(run(&spec, choose_bus(Some("udp")).unwrap(), |_| {}).unwrap()).unwrap()
+    };
+    let reference = in_process(None);
+    // With every hot thread at SCHED_FIFO the hog (default scheduler) cannot delay the
+    // loop; what is left is the kernel's own work (softirqs, a host stall of this VM). One
+    // failsafe in the 24 s road is allowed for that; without one the run is the in-process
+    // run to 1 %.
+    let failsafe = report["faults"]["failsafe_entries"].as_u64().unwrap();
+    eprintln!("faults under load: {}", report["faults"]);
+    eprintln!("latency under load: {}", report["latency"]["wake_up"]);
+    assert!(failsafe <= 1, "{failsafe} failsafe entries under load");
+    for o in ["seat", "heave", "pitch", "roll"] {
+        for k in ["rms_disp", "rms_acc"] {
+            let (a, b) = (
+                report["metrics"][o][k].as_f64().unwrap(),
+                reference[o][k].as_f64().unwrap(),
+            );
+            eprintln!("{o}.{k}: {:+.3} % under load", 100.0 * (a / b - 1.0));
+            if failsafe == 0 {
+                assert!((a / b - 1.0).abs() < 0.01, "{o}.{k}: {a} vs in-process {b}");
+            }
+        }
+    }
+}
+
+#[test]
+fn hil_latency_over_udp_writes_every_figure_of_every_stage() {
+    let _serial = serial();
+    let out = out_dir("latency-udp");
+    let spec = hil::latency::LatencySpec {
+        bus: Some("udp".into()),
+        rate_hz: 500.0,
+        duration_s: 2.0,
+        load: hil::load::Load::Off,
+        out: out.clone(),
+        realtime: RealtimePlan::where_permitted(),
+        bin_dir: sibling_binaries().unwrap(),
+    };
+    hil::latency::run(&spec, |line| eprintln!("{line}")).unwrap();
+    let json = latency_json::check_latency_output(&out, 500.0);
+    assert!(
+        json["bus"].as_str().unwrap().contains("UDP"),
+        "{}",
+        json["bus"]
+    );
 }

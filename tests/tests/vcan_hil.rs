@@ -16,6 +16,8 @@ use suspd::laws::LawName;
 
 #[path = "util/foreign_frames.rs"]
 mod foreign_frames;
+#[path = "util/latency_json.rs"]
+mod latency_json;
 #[path = "util/sensor_faults.rs"]
 mod sensor_faults;
 
@@ -370,5 +372,28 @@ fn can_utils_capture_a_run_both_decoders_read_it_and_canbusload_agrees_with_the_
         measured / 1e4,
         computed / 1e4,
         100.0 * (measured / computed - 1.0)
+    );
+}
+
+#[test]
+#[ignore = "needs a real vcan0: run through tests/vcan-harness (tests/run-all does)"]
+fn hil_latency_on_vcan0_writes_every_figure_of_every_stage() {
+    let out: PathBuf = Path::new(env!("CARGO_TARGET_TMPDIR")).join("vcan-latency");
+    let _ = std::fs::remove_dir_all(&out);
+    let spec = hil::latency::LatencySpec {
+        bus: Some("vcan0".into()),
+        rate_hz: 500.0,
+        duration_s: 2.0,
+        load: hil::load::Load::Off,
+        out: out.clone(),
+        realtime: RealtimePlan::where_permitted(),
+        bin_dir: sibling_binaries().unwrap(),
+    };
+    hil::latency::run(&spec, |line| eprintln!("{line}")).unwrap();
+    let json = latency_json::check_latency_output(&out, 500.0);
+    assert_eq!(json["bus"], "SocketCAN vcan0");
+    eprintln!(
+        "{}",
+        std::fs::read_to_string(out.join("latency.md")).unwrap()
     );
 }

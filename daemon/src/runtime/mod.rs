@@ -251,6 +251,8 @@ pub fn run(
     let law = laws::build(law_name, &config.laws, &config.vehicle, dt)?;
     let mut core = ControllerCore::new(law, core_config(config));
 
+    // Pinned first: every thread started below inherits the CPU.
+    let pin_warning = realtime::pin(&settings.realtime);
     let (telemetry_tx, telemetry_rx) = crossbeam_channel::bounded::<Telemetry>(256);
     let dropped = Arc::new(AtomicU64::new(0));
     let reader = BusReader::new(rx, telemetry_tx.clone());
@@ -288,7 +290,8 @@ pub fn run(
         .spawn(move || telemetry_loop(telemetry_rx))
         .map_err(|e| RuntimeError::Thread("telemetry", e))?;
 
-    let warnings = realtime::apply(&settings.realtime);
+    let mut warnings: Vec<String> = pin_warning.into_iter().collect();
+    warnings.extend(realtime::apply(&settings.realtime));
     for w in &warnings {
         tracing::warn!("{w}");
     }

@@ -1,7 +1,7 @@
 //! Real-time options for the control thread. Each one that the system does not permit is
 //! skipped with a warning, so the daemon still runs (with worse timing) on a desktop.
 
-use nix::sched::{sched_getaffinity, sched_setaffinity, CpuSet};
+use nix::sched::{sched_getaffinity, CpuSet};
 use nix::sys::mman::{mlockall, MlockAllFlags};
 use nix::unistd::Pid;
 
@@ -19,7 +19,16 @@ pub fn allowed_cpus() -> Vec<usize> {
 
 pub use canbus::rt::set_fifo_priority;
 
-/// Applies the plan to the calling thread; returns the warnings.
+/// Pins the calling thread to the plan's CPU, if it names one: called before the daemon
+/// starts its other threads, so they inherit the mask. Returns the warning, if refused.
+pub fn pin(plan: &RealtimePlan) -> Option<String> {
+    let cpu = plan.cpu?;
+    canbus::rt::pin_to_cpu(cpu)
+        .err()
+        .map(|e| format!("CPU affinity {cpu} not set: {e}"))
+}
+
+/// Applies the rest of the plan to the calling thread; returns the warnings.
 pub fn apply(plan: &RealtimePlan) -> Vec<String> {
     let mut warnings = Vec::new();
     if plan.timer_slack_ns > 0 {
@@ -37,15 +46,6 @@ pub fn apply(plan: &RealtimePlan) -> Vec<String> {
                 "mlockall failed: {} (needs CAP_IPC_LOCK or a higher RLIMIT_MEMLOCK)",
                 e.desc()
             ));
-        }
-    }
-    if let Some(cpu) = plan.cpu {
-        let mut set = CpuSet::new();
-        let pinned = set
-            .set(cpu)
-            .and_then(|()| sched_setaffinity(Pid::from_raw(0), &set));
-        if let Err(e) = pinned {
-            warnings.push(format!("CPU affinity {cpu} not set: {}", e.desc()));
         }
     }
     if let Some(priority) = plan.fifo_priority {

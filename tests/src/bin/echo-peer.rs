@@ -27,6 +27,9 @@ struct Cli {
     /// SCHED_FIFO priority (1..=99); refused, it is a warning and the peer runs on.
     #[arg(long, value_parser = clap::value_parser!(u8).range(1..=99))]
     priority: Option<u8>,
+    /// Pin the peer to this CPU.
+    #[arg(long, value_name = "CPU")]
+    cpu: Option<usize>,
     /// Stop after this long without a frame, ms (or on SIGTERM).
     #[arg(long, default_value_t = 5000)]
     idle_ms: u64,

@@ -9,7 +9,8 @@ use clap::{Parser, Subcommand};
 use hil::compare::{
     robustness, robustness_markdown, run_all, table_json, table_markdown, Bench, LawResult,
 };
-use hil::latency::{LatencySpec, Load};
+use hil::latency::LatencySpec;
+use hil::load::{CpuHog, Load};
 use hil::plot::{line_plot, Series};
 use hil::progress::Progress;
 use hil::realtime::RealtimePlan;
@@ -82,6 +83,10 @@ struct RunArgs {
     /// SCHED_FIFO where permitted, memory locked).
     #[arg(long)]
     no_rt: bool,
+    /// `cpu`: a CPU hog (stress-ng, installed when missing and root) on every core at the
+    /// default scheduler for the whole run.
+    #[arg(long, value_enum, default_value_t = Load::Off)]
+    load: Load,
 }
 
 #[derive(clap::Args, Debug)]
@@ -262,6 +267,12 @@ fn hil_run(args: &RunArgs) -> Result<()> {
         }
     );
     eprintln!("hil: {}", spec.realtime.note);
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create {}", args.out.display()))?;
+    let _hog = CpuHog::start(args.load, &args.out)?;
+    if args.load == Load::Cpu {
+        eprintln!("hil: CPU hog: stress-ng on every core at the default scheduler");
+    }
     let mut progress = Progress::on_stderr();
     let report = hil::hil_run::run(&spec, bus, |elapsed| {
         if !args.lockstep && duration > 0.0 {

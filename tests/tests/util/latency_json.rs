@@ -1,0 +1,95 @@
+//! `hil latency`'s output checked for completeness, never for timing: every stage carries
+//! the figures that apply to it, the ratios and differences are computed, the machine and
+//! settings are named, and the Markdown and histograms are written.
+
+use std::path::Path;
+
+fn figures(stage: &serde_json::Value, name: &str, figure: &str) {
+    let f = &stage[figure];
+    let number = |key: &str| {
+        f[key]
+            .as_f64()
+            .unwrap_or_else(|| panic!("{name}.{figure}.{key} missing: {f}"))
+    };
+    assert!(number("count") > 0.0, "{name}.{figure}: no samples");
+    let (p50, p99, p999, max) = (
+        number("p50_us"),
+        number("p99_us"),
+        number("p999_us"),
+        number("max_us"),
+    );
+    assert!(
+        p50 <= p99 && p99 <= p999 && p999 <= max,
+        "{name}.{figure}: percentiles out of order: {f}"
+    );
+}
+
+/// Checks `dir/latency.json` and the files beside it; returns the JSON.
+pub fn check_latency_output(dir: &Path, rate_hz: f64) -> serde_json::Value {
+    let text = std::fs::read_to_string(dir.join("latency.json")).expect("latency.json");
+    let json: serde_json::Value = serde_json::from_str(&text).expect("latency.json parses");
+    let stages = &json["stages"];
+    let expected: [(&str, &[&str]); 4] = [
+        ("cyclictest", &["wake_up"]),
+        ("echo", &["sensor_to_actuator", "round_trip"]),
+        (
+            "suspd_triggered",
+            &["compute", "sensor_to_actuator", "round_trip"],
+        ),
+        (
+            "suspd_fixed",
+            &["wake_up", "compute", "sensor_to_actuator", "round_trip"],
+        ),
+    ];
+    for (stage, wanted) in expected {
+        for figure in wanted {
+            figures(&stages[stage], stage, figure);
+        }
+    }
+    // Frame-triggered suspd has no timer to wake from, the echo peer neither.
+    assert!(stages["suspd_triggered"].get("wake_up").is_none());
+    assert!(stages["echo"].get("wake_up").is_none());
+    assert!(json["ratios"]["wake_up_p99_suspd_over_cyclictest"].is_f64());
+    assert!(json["differences"]["sensor_to_actuator_p99_us"].is_f64());
+    assert!(json["differences"]["round_trip_p99_us"].is_f64());
+    for key in ["cpu", "kernel"] {
+        assert!(json["machine"][key].is_string(), "machine.{key}");
+    }
+    assert!(json["machine"]["cpus"].as_u64().unwrap_or(0) > 0);
+    assert!(json["bus"].is_string());
+    assert_eq!(json["rate_hz"].as_f64(), Some(rate_hz));
+    let policy = json["policy"].as_str().expect("policy");
+    assert_eq!(
+        policy == "SCHED_FIFO",
+        json["priority"].is_u64(),
+        "a priority exactly when SCHED_FIFO: {policy}, {}",
+        json["priority"]
+    );
+    assert!(json["clocks"]
+        .as_str()
+        .is_some_and(|c| c.contains("CLOCK_MONOTONIC")));
+    for stage in ["suspd_triggered", "suspd_fixed"] {
+        let run = &json["suspd"][stage];
+        for part in ["receive", "law", "encode", "send"] {
+            figures(&run["compute_split"], stage, part);
+        }
+        assert!(run["memory"]["peak_rss_bytes"].is_u64(), "{stage}: {run}");
+        assert!(
+            run["memory"]["control_thread_allocations"].is_u64(),
+            "{stage}: {run}"
+        );
+    }
+    let markdown = std::fs::read_to_string(dir.join("latency.md")).expect("latency.md");
+    assert!(markdown.contains("| suspd_fixed | wake-up |"), "{markdown}");
+    for svg in [
+        "cyclictest-wake-up.svg",
+        "echo-sensor-to-actuator.svg",
+        "suspd_triggered-sensor-to-actuator.svg",
+        "suspd_fixed-wake-up.svg",
+        "suspd_fixed-sensor-to-actuator.svg",
+    ] {
+        let text = std::fs::read_to_string(dir.join(svg)).unwrap_or_else(|e| panic!("{svg}: {e}"));
+        assert!(text.starts_with("<svg") && text.contains("<rect"), "{svg}");
+    }
+    json
+}

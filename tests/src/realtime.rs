@@ -7,10 +7,13 @@
 
 use serde::{Deserialize, Serialize};
 
-/// suspd's receive and control threads (and cyclictest, measured beside them).
-pub const SUSPD_PRIORITY: u8 = 80;
-/// The emulator's cycle thread, and the echo peer's: below suspd, above all ordinary work.
-pub const EMULATOR_PRIORITY: u8 = 70;
+/// The emulator's cycle thread: the car is hardware, so on a shared CPU its set goes out
+/// before the controller's cycle that wants it, and a stall that holds both back lets the
+/// car catch up first.
+pub const EMULATOR_PRIORITY: u8 = 80;
+/// suspd's receive and control threads (the echo peer in its place, cyclictest beside it):
+/// below the car, above all ordinary work.
+pub const SUSPD_PRIORITY: u8 = 70;
 
 /// What a bench run asks of the scheduler.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -50,7 +53,7 @@ impl RealtimePlan {
                 lock_memory: true,
                 cpu,
                 note: format!(
-                    "real time: SCHED_FIFO {SUSPD_PRIORITY} for suspd's receive and control threads, {EMULATOR_PRIORITY} for the emulator's cycle thread, memory locked, both on CPU {} (--no-rt turns it off)",
+                    "real time: SCHED_FIFO {EMULATOR_PRIORITY} for the emulator's cycle thread, {SUSPD_PRIORITY} for suspd's receive and control threads, memory locked, both on CPU {} (--no-rt turns it off)",
                     cpu.map_or_else(|| "any".to_string(), |c| c.to_string())
                 ),
             },
@@ -124,15 +127,15 @@ mod tests {
             let cpu = plan.cpu.expect("a CPU to pin to").to_string();
             assert_eq!(
                 plan.suspd_args(),
-                ["--priority", "80", "--lock-memory", "--cpu", &cpu].map(String::from)
+                ["--priority", "70", "--lock-memory", "--cpu", &cpu].map(String::from)
             );
             assert_eq!(
                 plan.emulator_args(),
-                ["--priority", "70", "--cpu", &cpu].map(String::from)
+                ["--priority", "80", "--cpu", &cpu].map(String::from)
             );
             assert_eq!(
                 plan.echo_args(),
-                ["--priority", "80", "--cpu", &cpu].map(String::from)
+                ["--priority", "70", "--cpu", &cpu].map(String::from)
             );
         }
     }

@@ -588,7 +588,7 @@ fn the_receive_and_control_threads_run_at_the_configured_fifo_priority() {
 }
 
 #[test]
-fn under_a_cpu_hog_at_real_time_priority_the_demo_has_at_most_one_failsafe_and_without_one_stays_within_1_percent(
+fn under_a_cpu_hog_at_real_time_priority_the_demo_has_at_most_one_stall_event_and_without_one_stays_within_1_percent(
 ) {
     let _serial = serial();
     let spec = spec("run-under-load", false, None);
@@ -603,14 +603,23 @@ fn under_a_cpu_hog_at_real_time_priority_the_demo_has_at_most_one_failsafe_and_w
         serde_json::to_value(run(&spec, choose_bus(Some("udp")).unwrap(), |_| {}).unwrap()).unwrap()
     };
     let reference = in_process(None);
-    // With every hot thread at SCHED_FIFO the hog (default scheduler) cannot delay the
-    // loop; what is left is the kernel's own work (softirqs, a host stall of this VM). One
-    // failsafe in the 24 s road is allowed for that; without one the run is the in-process
-    // run to 1 %.
+    // With every hot thread at SCHED_FIFO and car and controller on one CPU, the hog
+    // (default scheduler) cannot delay the loop; what is left is this VM's host holding the
+    // vCPU back, now and then for over 20 ms (cyclictest sees the same beside the same hog):
+    // that trips the car's 20 ms actuator watchdog or, rarely, suspd's failsafe. One such
+    // event in the 24 s road is allowed; a run without one is the in-process run to 1 %.
     let failsafe = report["faults"]["failsafe_entries"].as_u64().unwrap();
+    let trips = report["faults"]["watchdog_trips_s"]
+        .as_array()
+        .unwrap()
+        .len() as u64;
     eprintln!("faults under load: {}", report["faults"]);
     eprintln!("latency under load: {}", report["latency"]["wake_up"]);
-    assert!(failsafe <= 1, "{failsafe} failsafe entries under load");
+    assert!(
+        failsafe + trips <= 1,
+        "{failsafe} failsafe entries and {trips} watchdog trips under load"
+    );
+    let clean = failsafe + trips == 0;
     for o in ["seat", "heave", "pitch", "roll"] {
         for k in ["rms_disp", "rms_acc"] {
             let (a, b) = (
@@ -618,7 +627,7 @@ fn under_a_cpu_hog_at_real_time_priority_the_demo_has_at_most_one_failsafe_and_w
                 reference[o][k].as_f64().unwrap(),
             );
             eprintln!("{o}.{k}: {:+.3} % under load", 100.0 * (a / b - 1.0));
-            if failsafe == 0 {
+            if clean {
                 assert!((a / b - 1.0).abs() < 0.01, "{o}.{k}: {a} vs in-process {b}");
             }
         }

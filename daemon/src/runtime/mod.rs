@@ -348,20 +348,21 @@ pub fn run(
         let sending = clock.now_ns();
         record(&mut stats.split.encode, sending.saturating_sub(encoded));
         let mut result = send_all(tx.as_mut(), &out.command_frames);
-        if let (Ok(()), Some(status)) = (&result, out.status_frames) {
-            result = send_all(tx.as_mut(), &status);
-        }
-        if let Err(e) = result {
-            let _ = telemetry_tx.try_send(Telemetry::BusError(e.to_string()));
-        }
+        // The commands are out: the figures stop here, before the status frames.
         let sent = clock.now_ns();
-        record(&mut stats.split.send, sent.saturating_sub(sending));
-        record(&mut stats.compute, sent.saturating_sub(cycle_start));
         if out.fresh {
             let age = SystemTime::now()
                 .duration_since(set_rx_stamp)
                 .unwrap_or_default();
             record(&mut stats.sensor_to_actuator, age.as_nanos() as u64);
+        }
+        record(&mut stats.split.send, sent.saturating_sub(sending));
+        record(&mut stats.compute, sent.saturating_sub(cycle_start));
+        if let (Ok(()), Some(status)) = (&result, out.status_frames) {
+            result = send_all(tx.as_mut(), &status);
+        }
+        if let Err(e) = result {
+            let _ = telemetry_tx.try_send(Telemetry::BusError(e.to_string()));
         }
         if out.state != last_state {
             let _ = telemetry_tx.try_send(Telemetry::State(out.state, core.cycles()));

@@ -100,7 +100,7 @@ pub struct ComputeSplit<T> {
     pub law: T,
     /// COMMAND frames (and status frames on status cycles) encoded with E2E.
     pub encode: T,
-    /// The frames written to the bus.
+    /// The COMMAND frames written to the bus (status frames follow, off the clock).
     pub send: T,
 }
 

@@ -33,7 +33,7 @@ struct Cli {
     /// Stop after this long without a frame, ms (or on SIGTERM).
     #[arg(long, default_value_t = 5000)]
     idle_ms: u64,
-    /// Write the summary here as well as to stdout.
+    /// Write the summary here instead of to stdout.
     #[arg(long, value_name = "FILE")]
     stats: Option<std::path::PathBuf>,
 }
@@ -43,6 +43,11 @@ fn try_main() -> Result<()> {
     let stop = Arc::new(AtomicBool::new(false));
     signal_hook::flag::register(signal_hook::consts::SIGTERM, Arc::clone(&stop))?;
     signal_hook::flag::register(signal_hook::consts::SIGINT, Arc::clone(&stop))?;
+    if let Some(cpu) = cli.cpu {
+        if let Err(e) = canbus::rt::pin_to_cpu(cpu) {
+            eprintln!("echo-peer: warning: CPU affinity {cpu} not set ({e})");
+        }
+    }
     let fifo_priority = cli
         .priority
         .and_then(|p| match canbus::rt::set_fifo_priority(p) {
@@ -52,14 +57,20 @@ fn try_main() -> Result<()> {
                 None
             }
         });
+    // Memory locked as suspd's is, so neither pays page faults the other does not.
+    if let Err(e) = nix::sys::mman::mlockall(
+        nix::sys::mman::MlockAllFlags::MCL_CURRENT | nix::sys::mman::MlockAllFlags::MCL_FUTURE,
+    ) {
+        eprintln!("echo-peer: warning: mlockall failed ({})", e.desc());
+    }
     let mut bus = canbus::open(&cli.bus).with_context(|| format!("open {}", cli.bus))?;
     let mut encoder = CommandEncoder::new();
     let mut latency = histogram()?;
     let mut seen = 0u8;
     let mut answered = 0u64;
     let mut idle = Duration::ZERO;
-    println!("ready");
-    std::io::stdout().flush()?;
+    let mut stdout = std::io::stdout();
+    writeln!(stdout, "ready").and_then(|()| stdout.flush())?;
     while !stop.load(Ordering::Relaxed) && idle < Duration::from_millis(cli.idle_ms) {
         let received = match bus.recv_timeout(Duration::from_millis(50)) {
             // SIGTERM interrupts the wait: the stop flag ends the loop.
@@ -100,12 +111,15 @@ fn try_main() -> Result<()> {
         sensor_to_actuator: percentiles(&latency),
         sensor_to_actuator_bins: log_bins(&latency),
     };
-    let json = serde_json::to_string_pretty(&summary)?;
-    if let Some(path) = &cli.stats {
-        std::fs::write(path, json.clone() + "\n")
-            .with_context(|| format!("cannot write {}", path.display()))?;
+    let json = serde_json::to_string_pretty(&summary)? + "\n";
+    match &cli.stats {
+        Some(path) => std::fs::write(path, json)
+            .with_context(|| format!("cannot write {}", path.display()))?,
+        // A reader that has gone (a closed pipe) is an error, not a panic.
+        None => std::io::stdout()
+            .write_all(json.as_bytes())
+            .context("cannot write the summary to stdout")?,
     }
-    println!("{json}");
     Ok(())
 }
 

@@ -121,6 +121,12 @@ fn real_time_between_processes_has_at_most_one_failsafe_and_without_one_stays_wi
         report["realtime"]["emulator_priority"],
         serde_json::json!(spec.realtime.emulator_priority)
     );
+    // The whole control thread, not only the core, allocates nothing in its loop.
+    assert_eq!(
+        report["memory"]["control_thread_allocations"], 0,
+        "{}",
+        report["memory"]
+    );
     assert!(
         failsafe <= 1,
         "{failsafe} failsafe entries on the road: {}",

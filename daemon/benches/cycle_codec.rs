@@ -7,38 +7,20 @@ use std::hint::black_box;
 
 use canbus::CanFrame;
 use criterion::{criterion_group, criterion_main, Criterion};
+use plant_emulator::frames::StateEncoder;
 use suspd::frames::{CommandEncoder, StateAssembler};
 use suspd::{Command, CornerMode};
-use suspension_dbc::e2e::{crc8_j1850, E2eConfig, E2eSender};
-use suspension_dbc::{Message, StateBodyPos, StateBodyVel, StateWheelPos, StateWheelVel};
+use suspension_dbc::e2e::{crc8_j1850, E2eConfig};
+use suspension_dbc::Message;
 
-/// Fifteen consecutive sets: the E2E counter runs 0..=14, so looping over them keeps every
-/// counter one step after the last.
+/// Fifteen consecutive sets from the chassis' encoder: the E2E counter runs 0..=14, so
+/// looping over them keeps every counter one step after the last.
 fn sets() -> Vec<[CanFrame; 4]> {
-    let mut senders: [E2eSender; 4] = Default::default();
+    let mut encoder = StateEncoder::new();
     (0..15)
         .map(|k| {
             let s = (f64::from(k) * 0.4).sin();
-            let mut pos = StateBodyPos::new();
-            let _ = pos
-                .set_body_heave(0.02 * s)
-                .and_then(|p| p.set_seat_heave(0.03 * s));
-            let mut vel = StateBodyVel::new();
-            let _ = vel.set_body_heave_rate(0.2 * s);
-            let mut wheels = StateWheelPos::new();
-            let _ = wheels.set_wheel_heave_fl(0.01 * s);
-            let mut rates = StateWheelVel::new();
-            let _ = rates.set_wheel_heave_rate_rr(0.5 * s);
-            senders[0].protect(StateBodyPos::SPEC, pos.bytes_mut());
-            senders[1].protect(StateBodyVel::SPEC, vel.bytes_mut());
-            senders[2].protect(StateWheelPos::SPEC, wheels.bytes_mut());
-            senders[3].protect(StateWheelVel::SPEC, rates.bytes_mut());
-            [
-                pos.to_frame(),
-                vel.to_frame(),
-                wheels.to_frame(),
-                rates.to_frame(),
-            ]
+            encoder.encode(&std::array::from_fn(|i| 0.01 * s * (1.0 + i as f64 / 8.0)))
         })
         .collect()
 }

@@ -5,11 +5,10 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicU64, Ordering};
 
+use plant_emulator::frames::StateEncoder;
 use suspd::controller::{ControllerCore, CoreConfig};
 use suspd::laws::{build, LawConfig, LawName};
 use suspd::Vehicle;
-use suspension_dbc::e2e::E2eSender;
-use suspension_dbc::{StateBodyPos, StateBodyVel, StateWheelPos, StateWheelVel};
 
 struct Counting;
 
@@ -38,32 +37,10 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-/// The STATE frames of step `k`, built into fixed buffers.
-fn frames(senders: &mut [E2eSender; 4], k: u64) -> [canbus::CanFrame; 4] {
+/// The STATE frames of step `k`, from the chassis' encoder.
+fn frames(encoder: &mut StateEncoder, k: u64) -> [canbus::CanFrame; 4] {
     let s = (k as f64 * 0.013).sin();
-    let mut pos = StateBodyPos::new();
-    let _ = pos
-        .set_body_heave(0.02 * s)
-        .and_then(|p| p.set_body_roll(0.01 * s))
-        .and_then(|p| p.set_seat_heave(0.03 * s));
-    let mut vel = StateBodyVel::new();
-    let _ = vel
-        .set_body_heave_rate(0.2 * s)
-        .and_then(|v| v.set_body_pitch_rate(-0.1 * s));
-    let mut wheels = StateWheelPos::new();
-    let _ = wheels.set_wheel_heave_fl(0.01 * s);
-    let mut rates = StateWheelVel::new();
-    let _ = rates.set_wheel_heave_rate_rr(0.5 * s);
-    senders[0].protect(StateBodyPos::SPEC, pos.bytes_mut());
-    senders[1].protect(StateBodyVel::SPEC, vel.bytes_mut());
-    senders[2].protect(StateWheelPos::SPEC, wheels.bytes_mut());
-    senders[3].protect(StateWheelVel::SPEC, rates.bytes_mut());
-    [
-        pos.to_frame(),
-        vel.to_frame(),
-        wheels.to_frame(),
-        rates.to_frame(),
-    ]
+    encoder.encode(&std::array::from_fn(|i| 0.01 * s * (1.0 + i as f64 / 8.0)))
 }
 
 #[test]
@@ -86,17 +63,17 @@ fn a_control_cycle_allocates_nothing_for_any_law() {
                 ..CoreConfig::default()
             },
         );
-        let mut senders: [E2eSender; 4] = Default::default();
+        let mut chassis = StateEncoder::new();
         // Start-up: the first cycles may touch lazily initialised state.
         for k in 0..50 {
-            for frame in frames(&mut senders, k) {
+            for frame in frames(&mut chassis, k) {
                 core.on_frame(&frame);
             }
             std::hint::black_box(core.cycle(dt));
         }
         let before = ALLOCATIONS.load(Ordering::Relaxed);
         for k in 50..2050 {
-            for frame in frames(&mut senders, k) {
+            for frame in frames(&mut chassis, k) {
                 core.on_frame(&frame);
             }
             std::hint::black_box(core.cycle(dt));

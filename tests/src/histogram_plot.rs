@@ -23,17 +23,7 @@ pub fn histogram_plot(title: &str, x_label: &str, bins: &LogBins) -> String {
             ((count as f64).log10() / decades * plot_h).max(2.0)
         }
     };
-    let mut svg = String::new();
-    let _ = writeln!(
-        svg,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" viewBox="0 0 {width} {height}" font-family="sans-serif" font-size="12">"#
-    );
-    let _ = writeln!(svg, r#"<rect width="100%" height="100%" fill="white"/>"#);
-    let _ = writeln!(
-        svg,
-        r#"<text x="{}" y="24" text-anchor="middle" font-size="15">{title}</text>"#,
-        width / 2.0
-    );
+    let mut svg = crate::plot::svg_start(width, height, 12.0, title);
     for d in 0..=decades as u32 {
         let y = top + plot_h - f64::from(d) / decades * plot_h;
         let _ = writeln!(

@@ -54,6 +54,24 @@ fn label(v: f64) -> String {
     }
 }
 
+/// An SVG document's opening: its size, a white background and a centred title (in a
+/// font `font_size + 3`); the caller closes it with `</svg>`.
+pub fn svg_start(width: f64, height: f64, font_size: f64, title: &str) -> String {
+    let mut svg = String::new();
+    let _ = writeln!(
+        svg,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" viewBox="0 0 {width} {height}" font-family="sans-serif" font-size="{font_size}">"#
+    );
+    let _ = writeln!(svg, r#"<rect width="100%" height="100%" fill="white"/>"#);
+    let _ = writeln!(
+        svg,
+        r#"<text x="{}" y="24" text-anchor="middle" font-size="{}">{title}</text>"#,
+        width / 2.0,
+        font_size + 3.0
+    );
+    svg
+}
+
 /// An SVG line plot.
 pub fn line_plot(title: &str, x_label: &str, y_label: &str, series: &[Series<'_>]) -> String {
     let (width, height) = (900.0, 420.0);
@@ -74,17 +92,7 @@ pub fn line_plot(title: &str, x_label: &str, y_label: &str, series: &[Series<'_>
     let (y_min, y_max) = (-1.1 * y_abs, 1.1 * y_abs);
     let px = |x: f64| left + (x - x_min) / (x_max - x_min).max(1e-12) * (width - left - right);
     let py = |y: f64| top + (y_max - y) / (y_max - y_min) * (height - top - bottom);
-    let mut svg = String::new();
-    let _ = writeln!(
-        svg,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" viewBox="0 0 {width} {height}" font-family="sans-serif" font-size="13">"#
-    );
-    let _ = writeln!(svg, r#"<rect width="100%" height="100%" fill="white"/>"#);
-    let _ = writeln!(
-        svg,
-        r#"<text x="{}" y="24" text-anchor="middle" font-size="16">{title}</text>"#,
-        width / 2.0
-    );
+    let mut svg = svg_start(width, height, 13.0, title);
     for t in ticks(x_min, x_max) {
         let x = px(t);
         let _ = writeln!(

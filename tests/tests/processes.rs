@@ -643,18 +643,7 @@ fn under_a_cpu_hog_at_real_time_priority_the_demo_has_at_most_one_stall_event_an
 #[test]
 fn hil_latency_over_udp_writes_every_figure_of_every_stage() {
     let _serial = serial();
-    let out = out_dir("latency-udp");
-    let spec = hil::latency::LatencySpec {
-        bus: Some("udp".into()),
-        rate_hz: 500.0,
-        duration_s: 2.0,
-        load: hil::load::Load::Off,
-        out: out.clone(),
-        realtime: RealtimePlan::where_permitted(),
-        bin_dir: sibling_binaries().unwrap(),
-    };
-    hil::latency::run(&spec, |line| eprintln!("{line}")).unwrap();
-    let json = latency_json::check_latency_output(&out, 500.0);
+    let json = latency_json::run_short_form("udp", out_dir("latency-udp"));
     assert!(
         json["bus"].as_str().unwrap().contains("UDP"),
         "{}",

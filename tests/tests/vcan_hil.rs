@@ -378,22 +378,9 @@ fn can_utils_capture_a_run_both_decoders_read_it_and_canbusload_agrees_with_the_
 #[test]
 #[ignore = "needs a real vcan0: run through tests/vcan-harness (tests/run-all does)"]
 fn hil_latency_on_vcan0_writes_every_figure_of_every_stage() {
-    let out: PathBuf = Path::new(env!("CARGO_TARGET_TMPDIR")).join("vcan-latency");
-    let _ = std::fs::remove_dir_all(&out);
-    let spec = hil::latency::LatencySpec {
-        bus: Some("vcan0".into()),
-        rate_hz: 500.0,
-        duration_s: 2.0,
-        load: hil::load::Load::Off,
-        out: out.clone(),
-        realtime: RealtimePlan::where_permitted(),
-        bin_dir: sibling_binaries().unwrap(),
-    };
-    hil::latency::run(&spec, |line| eprintln!("{line}")).unwrap();
-    let json = latency_json::check_latency_output(&out, 500.0);
-    assert_eq!(json["bus"], "SocketCAN vcan0");
-    eprintln!(
-        "{}",
-        std::fs::read_to_string(out.join("latency.md")).unwrap()
+    let json = latency_json::run_short_form(
+        "vcan0",
+        Path::new(env!("CARGO_TARGET_TMPDIR")).join("vcan-latency"),
     );
+    assert_eq!(json["bus"], "SocketCAN vcan0");
 }

@@ -2,7 +2,30 @@
 //! the figures that apply to it, the ratios and differences are computed, the machine and
 //! settings are named, and the Markdown and histograms are written.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+use hil::hil_run::sibling_binaries;
+use hil::realtime::RealtimePlan;
+
+/// `hil latency`'s short form: 2 s a stage at 500 Hz on `bus`, the default real-time plan,
+/// into `out`; returns the checked JSON.
+pub fn run_short_form(bus: &str, out: PathBuf) -> serde_json::Value {
+    let _ = std::fs::remove_dir_all(&out);
+    let spec = hil::latency::LatencySpec {
+        bus: Some(bus.into()),
+        rate_hz: 500.0,
+        duration_s: 2.0,
+        load: hil::load::Load::Off,
+        out: out.clone(),
+        realtime: RealtimePlan::where_permitted(),
+        bin_dir: sibling_binaries().expect("binaries built"),
+    };
+    hil::latency::run(&spec, |line| eprintln!("{line}")).expect("hil latency runs");
+    if let Ok(markdown) = std::fs::read_to_string(out.join("latency.md")) {
+        eprintln!("{markdown}");
+    }
+    check_latency_output(&out, 500.0)
+}
 
 fn figures(stage: &serde_json::Value, name: &str, figure: &str) {
     let f = &stage[figure];

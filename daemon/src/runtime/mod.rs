@@ -131,7 +131,8 @@ pub struct LatencyBins {
 /// The real-time settings of a run.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct RealtimeReport {
-    /// SCHED_FIFO priority of the receive and control threads, if asked for.
+    /// SCHED_FIFO priority the control thread runs at, when asked for and granted (the
+    /// receive thread's own refusal, if any, is among the warnings).
     pub fifo_priority: Option<u8>,
     /// Whether mlockall was asked for.
     pub lock_memory: bool,
@@ -291,7 +292,8 @@ pub fn run(
         .map_err(|e| RuntimeError::Thread("telemetry", e))?;
 
     let mut warnings: Vec<String> = pin_warning.into_iter().collect();
-    warnings.extend(realtime::apply(&settings.realtime));
+    let applied = realtime::apply(&settings.realtime);
+    warnings.extend(applied.warnings);
     for w in &warnings {
         tracing::warn!("{w}");
     }
@@ -432,7 +434,7 @@ pub fn run(
         rx_dropped: dropped.load(Ordering::Relaxed),
         realtime_warnings: warnings,
         realtime: RealtimeReport {
-            fifo_priority: settings.realtime.fifo_priority,
+            fifo_priority: applied.fifo_priority,
             lock_memory: settings.realtime.lock_memory,
         },
         control_thread_allocations: allocations,

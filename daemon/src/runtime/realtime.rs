@@ -28,8 +28,17 @@ pub fn pin(plan: &RealtimePlan) -> Option<String> {
         .map(|e| format!("CPU affinity {cpu} not set: {e}"))
 }
 
-/// Applies the rest of the plan to the calling thread; returns the warnings.
-pub fn apply(plan: &RealtimePlan) -> Vec<String> {
+/// What applying the plan got.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Applied {
+    /// One line for each option refused.
+    pub warnings: Vec<String>,
+    /// The SCHED_FIFO priority the thread now runs at, when one was asked for and granted.
+    pub fifo_priority: Option<u8>,
+}
+
+/// Applies the rest of the plan to the calling thread.
+pub fn apply(plan: &RealtimePlan) -> Applied {
     let mut warnings = Vec::new();
     if plan.timer_slack_ns > 0 {
         if let Err(e) = nix::sys::prctl::set_timerslack(plan.timer_slack_ns as libc::c_ulong) {
@@ -48,12 +57,19 @@ pub fn apply(plan: &RealtimePlan) -> Vec<String> {
             ));
         }
     }
-    if let Some(priority) = plan.fifo_priority {
-        if let Err(e) = set_fifo_priority(priority) {
-            warnings.push(format!(
-                "SCHED_FIFO priority {priority} not set: {e} (needs CAP_SYS_NICE or rtprio)"
-            ));
-        }
+    let fifo_priority = plan
+        .fifo_priority
+        .and_then(|priority| match set_fifo_priority(priority) {
+            Ok(()) => Some(priority),
+            Err(e) => {
+                warnings.push(format!(
+                    "SCHED_FIFO priority {priority} not set: {e} (needs CAP_SYS_NICE or rtprio)"
+                ));
+                None
+            }
+        });
+    Applied {
+        warnings,
+        fifo_priority,
     }
-    warnings
 }

@@ -211,11 +211,16 @@ fn present(p: Percentiles) -> Option<Percentiles> {
     (p.count > 0).then_some(p)
 }
 
-/// A child killed when dropped: the CPU hog, and any stage process left on an error.
+/// A stage's child, stopped when dropped if it is still running (a stage that fails part
+/// way leaves none behind).
 struct Reaped(Child);
 
 impl Drop for Reaped {
     fn drop(&mut self) {
+        // Waited for already: its pid may belong to another process by now.
+        if let Ok(Some(_)) = self.0.try_wait() {
+            return;
+        }
         kill_term(&self.0);
         if wait_with_limit(&mut self.0, Duration::from_secs(3)).is_err() {
             let _ = self.0.kill();

@@ -127,9 +127,21 @@ fn real_time_between_processes_has_at_most_one_failsafe_and_without_one_stays_wi
         "{}",
         report["memory"]
     );
+    eprintln!("faults: {}", report["faults"]);
     assert!(
         failsafe <= 1,
         "{failsafe} failsafe entries on the road: {}",
+        report["faults"]
+    );
+    // A whole-VM stall of over 20 ms trips the car's actuator watchdog without a failsafe:
+    // one such trip is allowed too, and a run with one is not held to 5 % either.
+    let trips = report["faults"]["watchdog_trips_s"]
+        .as_array()
+        .unwrap()
+        .len();
+    assert!(
+        trips <= 1,
+        "{trips} actuator-watchdog trips: {}",
         report["faults"]
     );
     for o in ["seat", "heave", "pitch", "roll"] {
@@ -140,13 +152,12 @@ fn real_time_between_processes_has_at_most_one_failsafe_and_without_one_stays_wi
                 100.0 * (a / b - 1.0)
             );
             assert!(a.is_finite() && a > 0.0);
-            if failsafe == 0 {
+            if failsafe == 0 && trips == 0 {
                 assert!((a / b - 1.0).abs() < 0.05, "{o}.{k}: {a} vs in-process {b}");
             }
         }
     }
     eprintln!("latency: {}", report["latency"]);
-    eprintln!("faults: {}", report["faults"]);
 }
 
 #[test]

@@ -83,10 +83,12 @@ fn lockstep_on_vcan0_matches_the_in_process_loop_byte_for_byte() {
 #[test]
 #[ignore = "needs a real vcan0: run through tests/vcan-harness (tests/run-all does)"]
 fn measurement_real_time_on_vcan0_in_the_vm() {
-    // A measurement, not a pass: the harness VM is emulated (TCG) on a shared host, and
-    // stalls of the whole VM of 6 ms and more leave about a third of its runs with a
-    // failsafe on the road, so no bound on failsafe entries holds there. It asserts that
-    // the run completes with a whole report, and prints the figures.
+    // A measurement, not a pass: the harness VM is emulated (TCG) on a shared host. Stalls
+    // of the whole VM of 6 ms and more leave about a third of its runs with a failsafe on
+    // the road, and a run without one still overran 363 of 1861 cycles and was 9 % off, so
+    // neither a bound on failsafe entries nor the 5 % holds there (both are held over UDP
+    // in `processes`). It asserts that the run completes with a whole report, and prints
+    // the figures.
     let report = serde_json::to_value(
         run(
             &spec("vcan-realtime", false, 4.0),
@@ -113,12 +115,7 @@ fn measurement_real_time_on_vcan0_in_the_vm() {
                 "{o}.{k}: {:+.2} % against in-process",
                 100.0 * (a / b - 1.0)
             );
-            assert!(a.is_finite() && a > 0.0);
-            // A failsafe entry on the road withholds commands for at least 25 cycles: such a
-            // run is not the in-process one. Without one it is held to 5 %, overruns or not.
-            if faults["failsafe_entries"] == 0 {
-                assert!((a / b - 1.0).abs() < 0.05, "{o}.{k}: {a} vs {b}");
-            }
+            assert!(a.is_finite() && a > 0.0, "{o}.{k}: {a}");
         }
     }
     assert!(faults["overruns"].is_number());

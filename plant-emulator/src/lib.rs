@@ -17,6 +17,8 @@ pub mod node;
 pub mod params;
 pub mod road;
 pub mod runtime;
+pub mod sensor_faults;
+pub mod sensor_noise;
 pub mod sensors;
 pub mod sim;
 pub mod states_csv;

@@ -108,6 +108,17 @@ enum Command {
         /// controller with its own state observer).
         #[arg(long, value_enum, default_value_t = MeasurementsArg::State)]
         measurements: MeasurementsArg,
+        /// SENSOR group only: `on` adds the `[sensors]` noise, offsets and bias drift of the
+        /// params file; `off` gives ideal sensors.
+        #[arg(long, value_enum, default_value_t = NoiseArg::On)]
+        sensor_noise: NoiseArg,
+        /// SENSOR group only: a sensor fault, SENSOR:KIND@START[+DURATION] (repeatable).
+        /// Sensors: ride_fl..ride_rr, hub_fl..hub_rr, body_accel, pitch_rate, roll_rate,
+        /// seat_accel, seat_deflection. Kinds: stuck (holds the last reading), bias (a step
+        /// of 10 σ), gain (reads 1.5 times the value), missing (its frame is not sent).
+        /// Times in simulated seconds; no duration: to the end.
+        #[arg(long, value_name = "FAULT")]
+        sensor_fault: Vec<plant_emulator::sensor_faults::SensorFault>,
         /// Directory for metrics.json, emulator.json, can.log (candump -L) and states.csv.
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
@@ -123,6 +134,13 @@ enum Command {
     },
     /// Print the built-in car parameter file.
     Params,
+}
+
+/// `--sensor-noise`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum NoiseArg {
+    On,
+    Off,
 }
 
 /// `--measurements`.
@@ -198,11 +216,17 @@ fn try_main() -> Result<()> {
             lockstep,
             arm_timeout,
             measurements,
+            sensor_noise,
+            sensor_fault,
             out,
             priority,
             cpu,
             car,
         } => {
+            anyhow::ensure!(
+                measurements == MeasurementsArg::Sensor || sensor_fault.is_empty(),
+                "--sensor-fault needs --measurements sensor (the STATE group has no sensors)"
+            );
             anyhow::ensure!(
                 rate.is_finite() && rate > 0.0 && rate <= 1000.0,
                 "--rate {rate} must lie in (0, 1000] Hz"
@@ -218,6 +242,14 @@ fn try_main() -> Result<()> {
                 },
                 g.cg_to_front_axle + g.cg_to_rear_axle,
             )?;
+            let sensors = plant_emulator::sensor_noise::SensorModel::new(
+                &car.params().sensors,
+                match sensor_noise {
+                    NoiseArg::On => plant_emulator::sensor_noise::SensorNoise::On,
+                    NoiseArg::Off => plant_emulator::sensor_noise::SensorNoise::Off,
+                },
+                plant_emulator::sensor_faults::FaultPlan::new(sensor_fault),
+            );
             let sim = plant_emulator::sim::Simulation::new(car, built);
             let steps_per_cycle = (1.0 / rate / sim.dt()).round().max(1.0) as u64;
             let node = plant_emulator::node::PlantNode::new(
@@ -226,6 +258,7 @@ fn try_main() -> Result<()> {
                 lockstep,
                 Default::default(),
             )
+            .with_sensor_model(sensors)
             .with_measurements(match measurements {
                 MeasurementsArg::State => plant_emulator::node::Measurements::State,
                 MeasurementsArg::Sensor => plant_emulator::node::Measurements::Sensor,

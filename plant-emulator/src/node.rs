@@ -5,6 +5,8 @@
 
 use crate::frames::{CommandDecoder, CommandVerdict, SensorEncoder, StateEncoder};
 use crate::metrics::Metrics;
+use crate::sensor_faults::FaultPlan;
+use crate::sensor_noise::{SensorModel, SensorNoise};
 use crate::sim::Simulation;
 use canbus::CanFrame;
 use suspension_dbc::e2e::{E2eConfig, E2eSender};
@@ -33,6 +35,7 @@ pub struct PlantNode {
     sim: Simulation,
     states: StateEncoder,
     sensors: SensorEncoder,
+    sensor_model: SensorModel,
     measurements: Measurements,
     commands: CommandDecoder,
     status_e2e: E2eSender,
@@ -44,10 +47,16 @@ pub struct PlantNode {
 impl PlantNode {
     /// A node stepping `sim` by `steps_per_cycle` plant steps per control cycle.
     pub fn new(sim: Simulation, steps_per_cycle: u64, lockstep: bool, e2e: E2eConfig) -> Self {
+        let sensor_model = SensorModel::new(
+            &sim.car().params().sensors,
+            SensorNoise::On,
+            FaultPlan::default(),
+        );
         PlantNode {
             sim,
             states: StateEncoder::new(),
             sensors: SensorEncoder::new(),
+            sensor_model,
             measurements: Measurements::State,
             commands: CommandDecoder::new(e2e),
             status_e2e: E2eSender::new(),
@@ -83,12 +92,38 @@ impl PlantNode {
         self
     }
 
-    /// The measurement frames of the current step: STATE or SENSOR, as configured.
-    pub fn measurement_frames(&mut self) -> [CanFrame; 4] {
-        match self.measurements {
-            Measurements::State => self.state_frames(),
-            Measurements::Sensor => self.sensors.encode(&crate::sensors::sense(&self.sim)),
-        }
+    /// The sensors the SENSOR group reads (noise, offsets, faults); by default the car's
+    /// `[sensors]` parameters with noise on and no faults.
+    pub fn with_sensor_model(mut self, model: SensorModel) -> Self {
+        self.sensor_model = model;
+        self
+    }
+
+    /// The sensors.
+    pub fn sensor_model(&self) -> &SensorModel {
+        &self.sensor_model
+    }
+
+    /// The measurement frames of the current step: STATE or SENSOR, as configured. A SENSOR
+    /// frame withheld by a `missing` fault is encoded (its counter advances, as a frame lost
+    /// on the bus leaves it) but not returned.
+    pub fn measurement_frames(&mut self) -> impl Iterator<Item = CanFrame> {
+        let time = self.sim.time();
+        let (frames, present) = match self.measurements {
+            Measurements::State => (self.state_frames(), [true; 4]),
+            Measurements::Sensor => {
+                let ideal = crate::sensors::sense(&self.sim);
+                let reading = self.sensor_model.read(&ideal, time);
+                (
+                    self.sensors.encode(&reading),
+                    self.sensor_model.frames_present(time),
+                )
+            }
+        };
+        frames
+            .into_iter()
+            .zip(present)
+            .filter_map(|(frame, sent)| sent.then_some(frame))
     }
 
     /// A received frame: a complete valid command is applied at once.

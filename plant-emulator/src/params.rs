@@ -149,6 +149,8 @@ pub struct CarParams {
     pub variable_damper: VariableDamper,
     /// Integration.
     pub simulation: Simulation,
+    /// Chassis sensors: noise, offsets, biases.
+    pub sensors: crate::sensor_noise::SensorParams,
 }
 
 /// A parameter file that cannot be used.
@@ -437,7 +439,11 @@ impl CarParams {
                 s.damping_asymmetry.is_finite(),
             ),
         ];
-        for (key, value, rule, ok) in checks {
+        let sensors = self
+            .sensors
+            .checks()
+            .map(|(key, value)| (key, value, non_negative, value >= 0.0));
+        for (key, value, rule, ok) in checks.into_iter().chain(sensors) {
             if !ok || !value.is_finite() {
                 return Err(ParamsError::Invalid {
                     origin: origin.to_string(),

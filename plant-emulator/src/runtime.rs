@@ -320,7 +320,7 @@ pub fn run(
             // Each set goes out on its cycle's wall-clock time.
             sleep_until(start + period.mul_f64(cycle as f64));
         }
-        let mut frames: Vec<CanFrame> = node.measurement_frames().to_vec();
+        let mut frames: Vec<CanFrame> = node.measurement_frames().collect();
         if cycle % 10 == 0 {
             frames.push(node.status_frame(false));
         }

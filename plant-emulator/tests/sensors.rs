@@ -1,11 +1,14 @@
 //! The SENSOR group: what the chassis sensors read is the model's own motion, and it goes on
-//! the wire within one resolution step of each signal.
+//! the wire within one resolution step of each signal (ideal sensors; noise and faults are in
+//! `sensor_noise`).
 
 #![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 
 use plant_emulator::model::{DOF, HEAVE, PITCH, ROLL, SEAT};
 use plant_emulator::node::{Measurements, PlantNode};
 use plant_emulator::road::{Drive, RoadSpec};
+use plant_emulator::sensor_faults::FaultPlan;
+use plant_emulator::sensor_noise::{SensorModel, SensorNoise};
 use plant_emulator::sensors::{sense, Sensed};
 use plant_emulator::sim::Simulation;
 use plant_emulator::{Car, CarParams};
@@ -66,9 +69,15 @@ fn accelerations_are_the_rate_of_change_of_the_velocities() {
 fn sensor_frames_carry_the_sensors_within_one_resolution_step() {
     let sim = moving_car();
     let expected: Sensed = sense(&sim);
-    let mut node =
-        PlantNode::new(sim, 2, false, Default::default()).with_measurements(Measurements::Sensor);
-    let frames = node.measurement_frames();
+    let ideal = SensorModel::new(
+        &sim.car().params().sensors,
+        SensorNoise::Off,
+        FaultPlan::default(),
+    );
+    let mut node = PlantNode::new(sim, 2, false, Default::default())
+        .with_sensor_model(ideal)
+        .with_measurements(Measurements::Sensor);
+    let frames: Vec<_> = node.measurement_frames().collect();
     let ids: Vec<u32> = frames.iter().map(|f| f.id().raw()).collect();
     assert_eq!(ids, [0x210, 0x211, 0x212, 0x213]);
     let close = |name: &str, got: f64, want: f64, step: f64| {

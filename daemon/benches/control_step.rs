@@ -1,6 +1,7 @@
 //! One control step of each law (saturation and rate limit included), at the default
 //! 500 Hz on the default vehicle. The default ANFSMC (four channels, nine rules each,
-//! adaptation on) is the figure to watch; LQR is the anchor measured in the same run.
+//! adaptation on) is the figure to watch; LQR is the anchor measured in the same run. The
+//! observer's cycle (33 states, 13 sensors) is measured beside them.
 
 use std::hint::black_box;
 
@@ -41,6 +42,21 @@ fn benches(c: &mut Criterion) {
         });
     }
     group.finish();
+    // The observer's cycle (predict, χ² tests, update) beside the law step, as suspd runs it
+    // on the SENSOR group.
+    let mut observer =
+        suspd::observer::Observer::new(&suspd::observer::ObserverConfig::default(), &vehicle, dt)
+            .expect("default observer design");
+    let readings: Vec<suspd::observer::SensorReading> = (0..1024)
+        .map(|k| std::array::from_fn(|i| 0.001 * ((k + i) as f64 * 0.02).sin()))
+        .collect();
+    let mut k = 0usize;
+    c.bench_function("observer_step", |b| {
+        b.iter(|| {
+            k = (k + 1) & 1023;
+            black_box(observer.step(Some(black_box(&readings[k]))))
+        })
+    });
 }
 
 criterion_group!(control, benches);

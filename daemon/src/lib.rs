@@ -16,6 +16,7 @@ pub mod design_model;
 pub mod frames;
 pub mod laws;
 pub mod measurement;
+pub mod observer;
 pub mod runtime;
 pub mod vehicle;
 

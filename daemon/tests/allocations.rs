@@ -85,3 +85,26 @@ fn a_control_cycle_allocates_nothing_for_any_law() {
         );
     }
 }
+
+#[test]
+fn an_observer_cycle_allocates_nothing() {
+    use suspd::observer::{Observer, ObserverConfig};
+    let dt = 0.002;
+    let mut observer =
+        Observer::new(&ObserverConfig::default(), &Vehicle::default(), dt).expect("default design");
+    let command = suspd::Command::ZERO_FORCE;
+    let reading = |k: u64| std::array::from_fn(|i| 0.001 * ((k + i as u64) as f64 * 0.02).sin());
+    for k in 0..50 {
+        std::hint::black_box(observer.step(Some(&reading(k))));
+        observer.set_input(&command);
+    }
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    for k in 50..2050 {
+        // Every third cycle without a reading: the predict-only path too.
+        let y = reading(k);
+        std::hint::black_box(observer.step((k % 3 != 0).then_some(&y)));
+        observer.set_input(&command);
+    }
+    let allocations = ALLOCATIONS.load(Ordering::Relaxed) - before;
+    assert_eq!(allocations, 0, "{allocations} allocations in 2000 cycles");
+}

@@ -1,0 +1,139 @@
+//! The `[observer]` table: what the filter assumes about the road, the model's errors and the
+//! sensors. Sensor figures default to the datasheet magnitudes the emulator's sensors carry;
+//! the road to an ISO 8608 class C road.
+
+use serde::{Deserialize, Serialize};
+
+/// Observer settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ObserverConfig {
+    /// m³: the road's displacement PSD at n0 = 0.1 cycles/m (ISO 8608 Gd(n0); class C 256e-6).
+    pub road_roughness: f64,
+    /// cycles/m: the low-frequency break of the road model (first-order Gauss-Markov).
+    pub road_break: f64,
+    /// N: σ per cycle of the force the linear model misses at each corner and at the seat
+    /// (progressive springs, asymmetric dampers, friction, the actuators' rate limit).
+    pub unmodelled_force: f64,
+    /// N/√s: random walk of the slowly varying force at each corner the linear model misses
+    /// (the mean force of asymmetric dampers, which grows with the road's roughness).
+    pub force_bias_walk: f64,
+    /// N/√s: the same at the seat.
+    pub seat_force_bias_walk: f64,
+    /// m: σ of each ride-height and of the seat deflection sensor.
+    pub ride_height_noise: f64,
+    /// m/s²: σ of each hub accelerometer.
+    pub hub_accel_noise: f64,
+    /// m/s²: σ of the body IMU's vertical accelerometer.
+    pub body_accel_noise: f64,
+    /// m/s²/√s: random walk of its bias.
+    pub body_accel_bias_walk: f64,
+    /// rad/s: σ of the pitch and roll rate gyros.
+    pub gyro_noise: f64,
+    /// rad/s/√s: random walk of their biases.
+    pub gyro_bias_walk: f64,
+    /// m/s²: σ of the seat accelerometer.
+    pub seat_accel_noise: f64,
+    /// The sensors the car has, by name (`ride_fl`..`ride_rr`, `hub_fl`..`hub_rr`,
+    /// `body_accel`, `pitch_rate`, `roll_rate`, `seat_accel`, `seat_deflection`); all of them
+    /// by default.
+    pub sensors: Vec<String>,
+    /// m/s: the speed assumed until a VEHICLE_SPEED frame arrives (and when they stop).
+    pub fallback_speed: f64,
+    /// Cycles over which each sensor's normalised innovations are summed for its χ² test.
+    pub chi2_window: usize,
+    /// The sum above which a sensor is flagged (χ² with `chi2_window` degrees of freedom
+    /// would pass it with probability far below one in a billion).
+    pub chi2_threshold: f64,
+    /// A ride height or hub accelerometer is flagged only when its sum is also this many
+    /// times every other corner's.
+    pub chi2_peer_ratio: f64,
+    /// Cycles a flagged sensor's sum must stay below the threshold before it is used again.
+    pub chi2_clear_cycles: u32,
+    /// Cycles after a start or reset before the tests run: the filter starts from the car at
+    /// rest on a flat road and needs this long to find the real one.
+    pub chi2_start_cycles: u32,
+}
+
+impl Default for ObserverConfig {
+    fn default() -> Self {
+        ObserverConfig {
+            road_roughness: 256e-6,
+            road_break: 0.002,
+            unmodelled_force: 500.0,
+            force_bias_walk: 100.0,
+            seat_force_bias_walk: 10.0,
+            ride_height_noise: 0.0002,
+            hub_accel_noise: 0.1,
+            body_accel_noise: 0.02,
+            body_accel_bias_walk: 1e-4,
+            gyro_noise: 0.002,
+            gyro_bias_walk: 1e-5,
+            seat_accel_noise: 0.02,
+            sensors: super::model::sensor::NAMES
+                .iter()
+                .map(|s| s.to_string())
+                .collect(),
+            fallback_speed: 20.0,
+            chi2_window: 10,
+            chi2_threshold: 200.0,
+            chi2_peer_ratio: 3.0,
+            chi2_clear_cycles: 500,
+            chi2_start_cycles: 500,
+        }
+    }
+}
+
+/// A sensor name that is not one of ours.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("observer.sensors: no sensor {0:?} (sensors: {names})", names = super::model::sensor::NAMES.join(", "))]
+pub struct UnknownSensor(pub String);
+
+impl ObserverConfig {
+    /// Which sensors are listed in `sensors`, in signal order.
+    pub fn fitted(&self) -> Result<[bool; super::model::NY], UnknownSensor> {
+        let mut fitted = [false; super::model::NY];
+        for name in &self.sensors {
+            let i = super::model::sensor::NAMES
+                .iter()
+                .position(|n| n == name)
+                .ok_or_else(|| UnknownSensor(name.clone()))?;
+            fitted[i] = true;
+        }
+        Ok(fitted)
+    }
+
+    /// The first value that cannot be used, as `(key, value, rule)`.
+    pub fn check(&self) -> Result<(), (&'static str, f64, &'static str)> {
+        let positive = [
+            ("road_roughness", self.road_roughness),
+            ("road_break", self.road_break),
+            ("unmodelled_force", self.unmodelled_force),
+            ("force_bias_walk", self.force_bias_walk),
+            ("seat_force_bias_walk", self.seat_force_bias_walk),
+            ("ride_height_noise", self.ride_height_noise),
+            ("hub_accel_noise", self.hub_accel_noise),
+            ("body_accel_noise", self.body_accel_noise),
+            ("body_accel_bias_walk", self.body_accel_bias_walk),
+            ("gyro_noise", self.gyro_noise),
+            ("gyro_bias_walk", self.gyro_bias_walk),
+            ("seat_accel_noise", self.seat_accel_noise),
+            ("fallback_speed", self.fallback_speed),
+            ("chi2_threshold", self.chi2_threshold),
+            ("chi2_peer_ratio", self.chi2_peer_ratio),
+        ];
+        for (key, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err((key, v, "must be a finite number above zero"));
+            }
+        }
+        if !(1..=1000).contains(&self.chi2_window) {
+            return Err((
+                "chi2_window",
+                self.chi2_window as f64,
+                "must lie in 1..=1000 cycles",
+            ));
+        }
+        Ok(())
+    }
+}

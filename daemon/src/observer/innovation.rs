@@ -1,0 +1,168 @@
+//! χ² tests on each sensor's normalised innovation: the sum of ν²/S over a sliding window of
+//! cycles. A sensor is flagged when its sum passes the threshold and, for the sensors fitted
+//! at all four corners (ride heights, hub accelerometers), also stands `peer_ratio` times
+//! above every other corner's: a rough road the linear model follows less well raises all
+//! four together, a faulty sensor raises its own. The largest such sum is flagged, one per
+//! cycle, and left out of the update; after a flag every window starts again, since the
+//! innovations that follow come from another gain. A flagged sensor is used again once its
+//! sum has stayed below the threshold for the configured run of cycles.
+
+use super::model::NY;
+
+/// The tests of every sensor.
+#[derive(Debug, Clone)]
+pub struct InnovationMonitor {
+    window: Vec<[f64; NY]>,
+    next: usize,
+    filled: usize,
+    sums: [f64; NY],
+    threshold: f64,
+    peer_ratio: f64,
+    clear_cycles: u32,
+    start_cycles: u32,
+    started: u32,
+    flagged: [bool; NY],
+    below: [u32; NY],
+    flags: [u64; NY],
+}
+
+/// What the tests decided this cycle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Change {
+    /// Nothing.
+    None,
+    /// This sensor is flagged from now on.
+    Flagged(usize),
+    /// This sensor is used again.
+    Cleared(usize),
+}
+
+impl InnovationMonitor {
+    /// Windows of `window` cycles (at least one), flag above `threshold` (and `peer_ratio`
+    /// times the other corners), clear after `clear_cycles` below it; no test in the first
+    /// `start_cycles` after a start or reset.
+    pub fn new(
+        window: usize,
+        threshold: f64,
+        peer_ratio: f64,
+        clear_cycles: u32,
+        start_cycles: u32,
+    ) -> Self {
+        InnovationMonitor {
+            window: vec![[0.0; NY]; window.max(1)],
+            next: 0,
+            filled: 0,
+            sums: [0.0; NY],
+            threshold,
+            peer_ratio,
+            clear_cycles,
+            start_cycles,
+            started: 0,
+            flagged: [false; NY],
+            below: [0; NY],
+            flags: [0; NY],
+        }
+    }
+
+    /// The sensors flagged now.
+    pub fn flagged(&self) -> &[bool; NY] {
+        &self.flagged
+    }
+
+    /// How many times each sensor was flagged.
+    pub fn flag_counts(&self) -> &[u64; NY] {
+        &self.flags
+    }
+
+    /// Each sensor's windowed sum now.
+    pub fn sums(&self) -> &[f64; NY] {
+        &self.sums
+    }
+
+    /// Sensor `i` against the same sensor at the other corners (sensors without such peers
+    /// always stand out).
+    fn stands_out(&self, i: usize) -> bool {
+        use super::model::sensor::{HUB, RIDE};
+        let group = if (RIDE..RIDE + 4).contains(&i) {
+            RIDE
+        } else if (HUB..HUB + 4).contains(&i) {
+            HUB
+        } else {
+            return true;
+        };
+        (group..group + 4)
+            .filter(|&j| j != i)
+            .all(|j| self.sums[i] > self.peer_ratio * self.sums[j])
+    }
+
+    fn restart_windows(&mut self) {
+        self.window.iter_mut().for_each(|w| *w = [0.0; NY]);
+        self.sums = [0.0; NY];
+        self.next = 0;
+        self.filled = 0;
+    }
+
+    /// Forgets every window and flag (the filter starts again).
+    pub fn reset(&mut self) {
+        self.restart_windows();
+        self.flagged = [false; NY];
+        self.below = [0; NY];
+        self.started = 0;
+    }
+
+    /// One cycle's innovations `nu` with their variances; `tested` marks the sensors that
+    /// take part (the car's fitted sensors).
+    pub fn observe(&mut self, nu: &[f64; NY], variance: &[f64; NY], tested: &[bool; NY]) -> Change {
+        if self.started < self.start_cycles {
+            self.started += 1;
+            return Change::None;
+        }
+        let len = self.window.len();
+        let slot = &mut self.window[self.next];
+        for i in 0..NY {
+            let z = if tested[i] {
+                nu[i] * nu[i] / variance[i]
+            } else {
+                0.0
+            };
+            // A non-finite reading would poison the sum for good: count it as far out.
+            let z = if z.is_finite() { z } else { self.threshold };
+            self.sums[i] += z - slot[i];
+            slot[i] = z;
+        }
+        self.next = (self.next + 1) % len;
+        self.filled = (self.filled + 1).min(len);
+        if self.filled < len {
+            return Change::None;
+        }
+        let mut worst: Option<usize> = None;
+        for i in (0..NY).filter(|&i| tested[i]) {
+            let over = self.sums[i] > self.threshold;
+            if self.flagged[i] {
+                self.below[i] = if over {
+                    0
+                } else {
+                    self.below[i].saturating_add(1)
+                };
+                continue;
+            }
+            if over && self.stands_out(i) && worst.is_none_or(|w| self.sums[i] > self.sums[w]) {
+                worst = Some(i);
+            }
+        }
+        if let Some(i) = worst {
+            self.flagged[i] = true;
+            self.below[i] = 0;
+            self.flags[i] = self.flags[i].saturating_add(1);
+            self.restart_windows();
+            return Change::Flagged(i);
+        }
+        if let Some(i) = (0..NY).find(|&i| self.flagged[i] && self.below[i] >= self.clear_cycles) {
+            self.flagged[i] = false;
+            self.below[i] = 0;
+            self.restart_windows();
+            return Change::Cleared(i);
+        }
+        Change::None
+    }
+}

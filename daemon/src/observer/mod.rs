@@ -1,0 +1,273 @@
+//! The state observer: a steady-state discrete Kalman filter that turns the SENSOR group
+//! (ride heights, hub accelerometers, body IMU, seat sensors) into the full state the laws
+//! read. Pure code beside the laws: no threads, no IO, and after start-up no allocation;
+//! one cycle is a fixed matrix-vector product.
+//!
+//! The road under each wheel is a state, modelled as first-order Gauss-Markov with a break at
+//! `road_break` cycles/m at the vehicle's speed: an ISO 8608 road (an integrated white
+//! noise) would leave the car's mean heave, pitch and roll undetectable from these sensors.
+//! The displacements the laws get are therefore relative to the road's slow mean (a drift
+//! below about 0.2 Hz at 20 m/s). Gains are made at start-up for a table of speeds and
+//! picked by the nearest speed.
+
+pub mod config;
+pub mod gains;
+pub mod innovation;
+pub mod model;
+pub mod riccati;
+
+use nalgebra::SVector;
+
+pub use config::ObserverConfig;
+use gains::{Gain, GainError, GainSet};
+use innovation::{Change, InnovationMonitor};
+use model::{DiscreteModel, NX, NY};
+
+use crate::design_model::{corner_gradient, M};
+use crate::measurement::{Command, CornerMode, Measurement};
+use crate::vehicle::Vehicle;
+
+/// The speeds gains are made for, m/s; the nearest to the vehicle's speed is used.
+pub const TABLE_SPEEDS: [f64; 7] = [5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 40.0];
+
+/// One reading of every sensor, in the SENSOR group's signal order (see [`model::sensor`]).
+pub type SensorReading = [f64; NY];
+
+/// A configuration the observer cannot be built from.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ObserverError {
+    /// A value out of range.
+    #[error("observer.{key} = {value}: {rule}")]
+    Invalid {
+        /// Key in `[observer]`.
+        key: &'static str,
+        /// Value given.
+        value: f64,
+        /// What it must be.
+        rule: &'static str,
+    },
+    /// A sensor name that is not one of ours.
+    #[error(transparent)]
+    UnknownSensor(#[from] config::UnknownSensor),
+    /// The sensors cannot observe the car at some speed of the table.
+    #[error(
+        "observer: at {speed} m/s {source}: these sensors and noise figures cannot observe the car"
+    )]
+    Design {
+        /// m/s.
+        speed: f64,
+        /// What failed.
+        source: GainError,
+    },
+}
+
+/// How the estimate of this cycle was made.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EstimateStatus {
+    /// Updated with every sensor not flagged.
+    Updated,
+    /// No reading this cycle: predicted from the model and the commands.
+    Predicted,
+    /// The sensors left cannot observe the car (two flagged, or one whose set has no gain).
+    Unobservable,
+}
+
+/// What the observer made of one cycle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Estimate {
+    /// The state for the laws.
+    pub measurement: Measurement,
+    /// How it was made.
+    pub status: EstimateStatus,
+    /// A sensor flagged or cleared this cycle.
+    pub change: Change,
+}
+
+#[derive(Debug, Clone)]
+struct SpeedDesign {
+    speed: f64,
+    model: DiscreteModel,
+    gains: GainSet,
+}
+
+/// The observer.
+#[derive(Debug, Clone)]
+pub struct Observer {
+    table: Vec<SpeedDesign>,
+    current: usize,
+    x: SVector<f64, NX>,
+    input: SVector<f64, M>,
+    monitor: InnovationMonitor,
+    nominal_damping: f64,
+    deflection_rate: [[f64; 8]; 4],
+    predicted_cycles: u64,
+}
+
+impl Observer {
+    /// Gains for every speed of the table at control period `dt`, the filter at rest.
+    pub fn new(config: &ObserverConfig, vehicle: &Vehicle, dt: f64) -> Result<Self, ObserverError> {
+        config
+            .check()
+            .map_err(|(key, value, rule)| ObserverError::Invalid { key, value, rule })?;
+        config.fitted()?;
+        let table = TABLE_SPEEDS
+            .iter()
+            .map(|&speed| {
+                let model = DiscreteModel::new(vehicle, config, speed, dt);
+                let gains = GainSet::new(&model)
+                    .map_err(|source| ObserverError::Design { speed, source })?;
+                Ok(SpeedDesign {
+                    speed,
+                    model,
+                    gains,
+                })
+            })
+            .collect::<Result<Vec<_>, ObserverError>>()?;
+        let mut observer = Observer {
+            table,
+            current: 0,
+            x: SVector::zeros(),
+            input: SVector::zeros(),
+            monitor: InnovationMonitor::new(
+                config.chi2_window,
+                config.chi2_threshold,
+                config.chi2_peer_ratio,
+                config.chi2_clear_cycles,
+                config.chi2_start_cycles,
+            ),
+            nominal_damping: vehicle.damping,
+            deflection_rate: std::array::from_fn(|c| corner_gradient(vehicle, c)),
+            predicted_cycles: 0,
+        };
+        observer.set_speed(config.fallback_speed);
+        Ok(observer)
+    }
+
+    /// The vehicle's speed, m/s: the gains of the nearest table speed from now on.
+    pub fn set_speed(&mut self, speed: f64) {
+        if !speed.is_finite() {
+            return;
+        }
+        let nearest = (0..self.table.len())
+            .min_by(|&a, &b| {
+                let da = (self.table[a].speed - speed).abs();
+                let db = (self.table[b].speed - speed).abs();
+                da.total_cmp(&db)
+            })
+            .unwrap_or(0);
+        self.current = nearest;
+    }
+
+    /// The table speed whose gains are in use, m/s.
+    pub fn design_speed(&self) -> f64 {
+        self.table[self.current].speed
+    }
+
+    /// Back to rest, every flag cleared (failsafe, restart of the bench).
+    pub fn reset(&mut self) {
+        self.x = SVector::zeros();
+        self.input = SVector::zeros();
+        self.monitor.reset();
+    }
+
+    /// Sensors flagged now, in [`model::sensor`] order.
+    pub fn flagged(&self) -> &[bool; NY] {
+        self.monitor.flagged()
+    }
+
+    /// Flags raised so far, per sensor.
+    pub fn flag_counts(&self) -> &[u64; NY] {
+        self.monitor.flag_counts()
+    }
+
+    /// Each sensor's χ² window sum now.
+    pub fn chi2_sums(&self) -> &[f64; NY] {
+        self.monitor.sums()
+    }
+
+    /// Cycles predicted through without a reading.
+    pub fn predicted_cycles(&self) -> u64 {
+        self.predicted_cycles
+    }
+
+    /// The full filter state: 16 car states, 5 actuator forces, 4 road heights, 3 biases.
+    pub fn state(&self) -> &SVector<f64, NX> {
+        &self.x
+    }
+
+    fn gain(&self) -> Option<&Gain> {
+        let gains = &self.table[self.current].gains;
+        let flagged = self.monitor.flagged();
+        let mut out = flagged
+            .iter()
+            .enumerate()
+            .filter(|(_, f)| **f)
+            .map(|(i, _)| i);
+        match (out.next(), out.next()) {
+            (None, _) => Some(&gains.all),
+            (Some(i), None) => gains.without[i].as_ref(),
+            (Some(_), Some(_)) => None,
+        }
+    }
+
+    /// One cycle: predict from the last command, then update with `reading` when there is
+    /// one (its χ² tests first).
+    pub fn step(&mut self, reading: Option<&SensorReading>) -> Estimate {
+        let design = &self.table[self.current];
+        let prior = design.model.phi * self.x + design.model.gamma * self.input;
+        let Some(y) = reading else {
+            self.x = prior;
+            self.predicted_cycles += 1;
+            return self.estimate(EstimateStatus::Predicted, Change::None);
+        };
+        let predicted = design.model.c * prior;
+        let nu: [f64; NY] = std::array::from_fn(|i| y[i] - predicted[i]);
+        let fitted = design.model.fitted;
+        let variance = match self.gain() {
+            Some(g) => g.innovation_variance,
+            None => design.gains.all.innovation_variance,
+        };
+        let change = self.monitor.observe(&nu, &variance, &fitted);
+        let (status, x) = match self.gain() {
+            Some(g) => (EstimateStatus::Updated, prior + g.k * SVector::from(nu)),
+            None => {
+                // Keep the estimate near the car on the sensors left (the loop is in
+                // failsafe), so a sensor that recovers can clear.
+                let flagged = self.monitor.flagged();
+                let kept: [f64; NY] = std::array::from_fn(|i| if flagged[i] { 0.0 } else { nu[i] });
+                (
+                    EstimateStatus::Unobservable,
+                    prior + design.gains.all.k * SVector::from(kept),
+                )
+            }
+        };
+        self.x = x;
+        self.estimate(status, change)
+    }
+
+    fn estimate(&self, status: EstimateStatus, change: Change) -> Estimate {
+        let x: [f64; 16] = std::array::from_fn(|i| self.x[i]);
+        Estimate {
+            measurement: Measurement::from_state_vector(&x),
+            status,
+            change,
+        }
+    }
+
+    /// The command sent this cycle: the force the actuators are asked for until the next.
+    /// Damping commands become the force they add to the nominal damper at the estimated
+    /// deflection rate.
+    pub fn set_input(&mut self, command: &Command) {
+        for corner in 0..4 {
+            self.input[corner] = match command.mode {
+                CornerMode::Force => command.corners[corner],
+                CornerMode::Damping => {
+                    let g = &self.deflection_rate[corner];
+                    let rate: f64 = (0..8).map(|j| g[j] * self.x[8 + j]).sum();
+                    -(command.corners[corner] - self.nominal_damping) * rate
+                }
+            };
+        }
+        self.input[4] = command.seat;
+    }
+}

@@ -1,0 +1,174 @@
+//! The observer against the emulator's car and sensors (noise on) on a training road (ISO
+//! 8608 class C, seed 1, 20 m/s; never a road the README reports): the estimate of every
+//! state scored against the truth high-passed at the filter's road break, and the χ² tests.
+
+#![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
+
+use plant_emulator::actuator::ActuatorCommand;
+use plant_emulator::road::{Drive, RoadSpec};
+use plant_emulator::sensor_faults::FaultPlan;
+use plant_emulator::sensor_noise::{SensorModel, SensorNoise};
+use plant_emulator::sensors::{sense, Sensed};
+use plant_emulator::sim::Simulation;
+use plant_emulator::{Car, CarParams};
+use suspd::laws::{self, LawConfig, LawName};
+use suspd::observer::innovation::Change;
+use suspd::observer::model::sensor;
+use suspd::observer::{Observer, ObserverConfig, SensorReading};
+use suspd::Vehicle;
+
+const DT: f64 = 0.002;
+const SPEED: f64 = 20.0;
+
+fn reading(s: &Sensed) -> SensorReading {
+    let mut y = [0.0; 13];
+    y[0..4].copy_from_slice(&s.deflection);
+    y[4..8].copy_from_slice(&s.hub_accel);
+    y[8] = s.body_accel;
+    y[9] = s.pitch_rate;
+    y[10] = s.roll_rate;
+    y[11] = s.seat_accel;
+    y[12] = s.seat_deflection;
+    y
+}
+
+/// The state indices of body heave rate, pitch rate, roll rate and seat rate.
+const RATES: [(usize, &str); 4] = [
+    (13, "heave rate"),
+    (14, "pitch rate"),
+    (15, "roll rate"),
+    (12, "seat rate"),
+];
+
+#[derive(Debug)]
+struct Run {
+    /// RMS of estimate minus high-passed truth, per state.
+    error: [f64; 16],
+    /// RMS of the high-passed truth, per state.
+    truth: [f64; 16],
+    /// RMS of estimated minus true suspension deflection, per corner.
+    deflection_error: [f64; 4],
+    /// (time, sensor) of every flag.
+    flags: Vec<(f64, usize)>,
+}
+
+fn run(law: LawName, seconds: f64, fault: Option<&str>) -> Run {
+    let params = CarParams::default();
+    let g = &params.geometry;
+    let road = RoadSpec::Iso8608('C')
+        .build(
+            Drive {
+                speed: SPEED,
+                duration: seconds,
+                seed: 1,
+            },
+            g.cg_to_front_axle + g.cg_to_rear_axle,
+        )
+        .unwrap();
+    let mut sim = Simulation::new(Car::new(params.clone()), road);
+    let plan = FaultPlan::new(fault.iter().map(|f| f.parse().unwrap()).collect());
+    let mut sensors = SensorModel::new(&params.sensors, SensorNoise::On, plan);
+    let vehicle = Vehicle::default();
+    let config = ObserverConfig {
+        fallback_speed: SPEED,
+        ..Default::default()
+    };
+    let mut observer = Observer::new(&config, &vehicle, DT).unwrap();
+    let mut law = laws::build(law, &LawConfig::default(), &vehicle, DT).unwrap();
+    // The filter's positions are relative to the road's slow mean: the truth is high-passed
+    // at the same break (first order) before it is compared.
+    let alpha = 1.0 / (1.0 + 2.0 * std::f64::consts::PI * config.road_break * SPEED * DT);
+    let (mut high_passed, mut last) = ([0.0; 16], [0.0; 16]);
+    let (mut sq_error, mut sq_truth, mut sq_deflection) = ([0.0; 16], [0.0; 16], [0.0; 4]);
+    let mut flags = Vec::new();
+    let mut n = 0.0;
+    for k in 0..(seconds / DT).round() as usize {
+        let ideal = sense(&sim);
+        let estimate = observer.step(Some(&reading(&sensors.read(&ideal, sim.time()))));
+        if let Change::Flagged(i) = estimate.change {
+            flags.push((sim.time(), i));
+        }
+        let command = law.step(&estimate.measurement, DT);
+        observer.set_input(&command);
+        sim.command(ActuatorCommand {
+            mode: command.mode,
+            corners: command.corners,
+            seat: command.seat,
+        });
+        let truth = *sim.state();
+        for i in 0..16 {
+            high_passed[i] = alpha * (high_passed[i] + truth[i] - last[i]);
+        }
+        last = truth;
+        // Scored after the first 2 s: the filter starts from a car at rest on a flat road.
+        if k as f64 * DT >= 2.0 {
+            let x = estimate.measurement.state_vector();
+            for i in 0..16 {
+                sq_error[i] += (x[i] - high_passed[i]).powi(2);
+                sq_truth[i] += high_passed[i].powi(2);
+            }
+            for (c, sq) in sq_deflection.iter_mut().enumerate() {
+                let g = suspd::design_model::corner_gradient(&vehicle, c);
+                let estimated: f64 = (0..8).map(|j| g[j] * x[j]).sum();
+                *sq += (estimated - ideal.deflection[c]).powi(2);
+            }
+            n += 1.0;
+        }
+        sim.run_until(sim.time() + DT);
+    }
+    Run {
+        error: sq_error.map(|v| (v / n).sqrt()),
+        truth: sq_truth.map(|v| (v / n).sqrt()),
+        deflection_error: sq_deflection.map(|v| (v / n).sqrt()),
+        flags,
+    }
+}
+
+#[test]
+fn on_a_training_road_the_estimated_rates_and_deflections_follow_the_car() {
+    let passive = run(LawName::Passive, 20.0, None);
+    for law in [LawName::Passive, LawName::Lqr, LawName::AnfsmcFixed] {
+        let r = if law == LawName::Passive {
+            &passive
+        } else {
+            &run(law, 20.0, None)
+        };
+        for (i, name) in RATES {
+            let share = r.error[i] / passive.truth[i];
+            eprintln!(
+                "{law:?} {name}: error {:.5}, passive {:.5} ({:.1} %)",
+                r.error[i],
+                passive.truth[i],
+                100.0 * share
+            );
+            // The goal is 10 % of the passive car's RMS on the validation roads; here, on a
+            // training road, 12 % bounds what the default configuration gives (10.8 % at
+            // most, heave rate under LQR).
+            assert!(share <= 0.12, "{law:?} {name}: {:.1} %", 100.0 * share);
+        }
+        for (c, e) in r.deflection_error.iter().enumerate() {
+            assert!(*e <= 0.001, "{law:?} deflection {c}: {e} m RMS");
+        }
+    }
+}
+
+#[test]
+fn no_sensor_is_flagged_in_two_minutes_of_a_training_road() {
+    let r = run(LawName::AnfsmcFixed, 120.0, None);
+    assert!(r.flags.is_empty(), "{:?}", r.flags);
+}
+
+#[test]
+fn a_ride_height_reading_half_as_much_again_is_flagged_as_itself() {
+    // A 50 % gain error from t = 3 s at each corner: flagged within 200 ms, and as that
+    // sensor. (Faults of other kinds are not all isolated yet; see the README.)
+    for corner in 0..4 {
+        let name = sensor::NAMES[sensor::RIDE + corner];
+        let r = run(LawName::AnfsmcFixed, 4.0, Some(&format!("{name}:gain@3")));
+        let first = r.flags.first().copied();
+        assert!(
+            first.is_some_and(|(t, s)| s == sensor::RIDE + corner && t - 3.0 <= 0.2),
+            "{name}: first flag {first:?}"
+        );
+    }
+}

@@ -18,6 +18,16 @@ pub enum Pacing {
     FrameTriggered,
 }
 
+/// Which measurement frames the laws run from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Measurements {
+    /// The STATE group: the car's true full state (a lab oracle; no car sends it).
+    State,
+    /// The SENSOR group through the observer (what a car has).
+    Sensor,
+}
+
 /// `[daemon]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -31,6 +41,8 @@ pub struct DaemonSection {
     pub control_rate_hz: f64,
     /// `fixed-rate` or `frame-triggered`.
     pub pacing: Pacing,
+    /// `state` (the STATE group) or `sensor` (the SENSOR group through the observer).
+    pub measurements: Measurements,
     /// Fixed rate: how long after its STATE set arrives a cycle runs, as a share of the
     /// period. Longer tolerates more arrival jitter (a set that misses its cycle is a stale
     /// cycle); shorter answers sooner.
@@ -54,6 +66,7 @@ impl Default for DaemonSection {
             controller: "anfsmc".into(),
             control_rate_hz: 500.0,
             pacing: Pacing::FixedRate,
+            measurements: Measurements::State,
             sensor_wait: 0.075,
             sensor_timeout_cycles: 3,
             recovery_cycles: 25,
@@ -123,6 +136,8 @@ pub struct Config {
     pub vehicle: Vehicle,
     /// Law gains.
     pub laws: LawConfig,
+    /// The state observer (`measurements = "sensor"`).
+    pub observer: crate::observer::ObserverConfig,
 }
 
 /// How log lines are written.
@@ -160,6 +175,8 @@ pub struct Settings {
     pub log_format: LogFormat,
     /// `[realtime]`.
     pub realtime: RealtimePlan,
+    /// The observer, designed, when the laws run from the SENSOR group.
+    pub observer: Option<crate::observer::Observer>,
 }
 
 /// A configuration that cannot be used.
@@ -181,6 +198,9 @@ pub enum ConfigError {
         /// Which key, which line.
         message: String,
     },
+    /// An observer configuration that cannot observe the car, or a bad value in it.
+    #[error("config: {0}")]
+    Observer(#[from] crate::observer::ObserverError),
     /// A value the daemon cannot run with.
     #[error("config: {key} = {value}: {rule}")]
     Invalid {
@@ -300,7 +320,18 @@ impl Config {
         self.vehicle
             .validate()
             .map_err(|(key, v)| invalid(&format!("vehicle.{key}"), v, "out of range"))?;
+        // The observer is designed here once, so a set of sensors that cannot observe the
+        // car is refused by `--check` and at start-up alike.
+        let observer = match d.measurements {
+            Measurements::Sensor => Some(crate::observer::Observer::new(
+                &self.observer,
+                &self.vehicle,
+                1.0 / d.control_rate_hz,
+            )?),
+            Measurements::State => None,
+        };
         Ok(Settings {
+            observer,
             file: self,
             bus,
             law,
@@ -383,6 +414,37 @@ mod tests {
             let error = validated(text).unwrap_err();
             assert!(error.contains(key), "{text}: {error}");
         }
+    }
+
+    #[test]
+    fn the_sensor_path_designs_its_observer_at_check_and_names_what_is_wrong() {
+        let sensor = "[daemon]\nmeasurements = \"sensor\"\n";
+        let settings = Config::from_toml(sensor, "test.toml")
+            .and_then(Config::check)
+            .unwrap();
+        assert!(settings.observer.is_some());
+        assert!(validated("").is_ok());
+        for (extra, says) in [
+            (
+                "[observer]\ngyro_noise = 0.0\n",
+                "config: observer.gyro_noise = 0: must be a finite number above zero",
+            ),
+            (
+                "[observer]\nsensors = [\"pitch_rate\", \"roll_rate\"]\n",
+                "config: observer: at 5 m/s the Riccati iteration did not converge: these sensors and noise figures cannot observe the car",
+            ),
+            ("[observer]\nsensors = [\"radar\"]\n", "no sensor \"radar\""),
+            ("[observer]\nroad_brake = 0.01\n", "unknown field `road_brake`"),
+        ] {
+            let error = validated(&format!("{sensor}{extra}")).unwrap_err();
+            assert!(error.contains(says), "{extra}: {error}");
+            assert!(!error.contains('\n'), "{error}");
+        }
+        let error = validated("[daemon]\nmeasurements = \"radar\"\n").unwrap_err();
+        assert!(
+            error.contains("line 2: unknown variant `radar`, expected `state` or `sensor`"),
+            "{error}"
+        );
     }
 
     #[test]

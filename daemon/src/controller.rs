@@ -14,10 +14,16 @@ use suspension_dbc::{EmuRunState, EmuStatus, Message, SuspdFaultCounts, SuspdHea
 
 use crate::bus_faults::fault_kinds;
 use crate::frames::{
-    check_payload, decode_fault, CommandEncoder, FaultKind, StateAssembler, Verdict,
+    check_payload, decode_fault, CommandEncoder, FaultKind, SensorAssembler, StateAssembler,
+    Verdict,
 };
 use crate::laws::{ControlLaw, LawName};
 use crate::measurement::{Command, Measurement};
+use crate::observer::{EstimateStatus, Observer};
+
+/// Cycles in a row the observer may predict through a set missing a frame (or with a
+/// rejected one) before the cycle counts as without a set.
+pub const MAX_BRIDGED_CYCLES: u32 = 2;
 
 /// The daemon's state machine: the heartbeat's `SUSPD_STATE` table (waiting for sensors,
 /// active, failsafe, shutdown).
@@ -103,6 +109,10 @@ pub struct ControllerCore {
     config: CoreConfig,
     law: Box<dyn ControlLaw>,
     assembler: StateAssembler,
+    sensors: SensorAssembler,
+    observer: Option<Observer>,
+    bridged: u32,
+    bridged_cycles: u64,
     encoder: CommandEncoder,
     state: DaemonState,
     latest: Option<Measurement>,
@@ -127,6 +137,10 @@ impl ControllerCore {
             config,
             law,
             assembler: StateAssembler::new(config.e2e),
+            sensors: SensorAssembler::sensors(config.e2e),
+            observer: None,
+            bridged: 0,
+            bridged_cycles: 0,
             encoder: CommandEncoder::new(),
             state: DaemonState::WaitingForSensors,
             latest: None,
@@ -143,6 +157,27 @@ impl ControllerCore {
             fault_rotation: 0,
             emu_status: E2eReceiver::new(config.e2e),
         }
+    }
+
+    /// Runs the laws from the SENSOR group through `observer` instead of the STATE group.
+    pub fn with_observer(mut self, observer: Observer) -> Self {
+        self.observer = Some(observer);
+        self
+    }
+
+    /// Swaps in a newly designed observer (SIGHUP reload); its estimate starts from rest.
+    pub fn replace_observer(&mut self, observer: Observer) {
+        self.observer = Some(observer);
+    }
+
+    /// The observer, when the laws run from the SENSOR group.
+    pub fn observer(&self) -> Option<&Observer> {
+        self.observer.as_ref()
+    }
+
+    /// Cycles the observer predicted through a set missing a frame.
+    pub fn bridged_cycles(&self) -> u64 {
+        self.bridged_cycles
     }
 
     /// The state.
@@ -204,12 +239,15 @@ impl ControllerCore {
     pub fn on_frame(&mut self, frame: &CanFrame) -> Verdict {
         let verdict = match Message::from_frame(frame) {
             Ok(Message::EmuStatus(status)) => self.on_emulator_status(&status),
+            Ok(message) if self.observer.is_some() => self.sensors.accept_message(&message),
             Ok(message) => self.assembler.accept_message(&message),
             Err(e) => Verdict::Rejected(decode_fault(&e)),
         };
         match verdict {
-            Verdict::Complete(m) => {
-                self.latest = Some(m);
+            Verdict::Complete => {
+                if self.observer.is_none() {
+                    self.latest = self.assembler.take().0;
+                }
                 self.fresh = true;
             }
             Verdict::Rejected(kind) => self.fault(kind),
@@ -232,6 +270,9 @@ impl ControllerCore {
             self.state = DaemonState::WaitingForSensors;
             self.stale_cycles = 0;
             self.latest = None;
+            if let Some(o) = &mut self.observer {
+                o.reset();
+            }
         }
         Verdict::Ignored
     }
@@ -303,14 +344,51 @@ impl ControllerCore {
     /// The first half of a cycle: the state machine moves on and the law runs (zero force
     /// unless ACTIVE).
     pub fn decide(&mut self, dt: f64) -> Decision {
+        if self.observer.is_some() {
+            self.fresh = self.estimate();
+        }
         let fresh = self.fresh;
         self.advance_state();
         let command = match (self.state, self.latest) {
             (DaemonState::Active, Some(m)) => self.law.step(&m, dt),
             _ => Command::ZERO_FORCE,
         };
+        if let Some(o) = &mut self.observer {
+            o.set_input(&command);
+        }
         self.fresh = false;
         Decision { command, fresh }
+    }
+
+    /// The observer's cycle; whether it counts as a cycle with a set: a complete set the
+    /// sensors left can observe the car with, or one missing a frame, predicted through for
+    /// at most [`MAX_BRIDGED_CYCLES`] in a row. Before the first set there is nothing to
+    /// predict from.
+    fn estimate(&mut self) -> bool {
+        let (reading, partial) = self.sensors.take();
+        let Some(observer) = self.observer.as_mut() else {
+            return false;
+        };
+        match reading {
+            Some(y) => {
+                self.bridged = 0;
+                let estimate = observer.step(Some(&y));
+                self.latest = Some(estimate.measurement);
+                estimate.status == EstimateStatus::Updated
+            }
+            None if self.latest.is_some() => {
+                let estimate = observer.step(None);
+                self.latest = Some(estimate.measurement);
+                if partial && self.bridged < MAX_BRIDGED_CYCLES {
+                    self.bridged += 1;
+                    self.bridged_cycles += 1;
+                    true
+                } else {
+                    false
+                }
+            }
+            None => false,
+        }
     }
 
     /// The second half: the decision encoded into COMMAND frames, and the status frames on

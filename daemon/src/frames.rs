@@ -1,19 +1,23 @@
-//! STATE frames in, COMMAND frames out, through the generated codec and E2E protection.
+//! STATE or SENSOR frames in, COMMAND frames out, through the generated codec and E2E
+//! protection.
 //!
 //! A frame is one of ours only if the generated dispatch says so: a classic data frame whose
-//! standard id and length are a message's. A measurement is complete when the four STATE
-//! frames of one step (one COUNTER value) have each passed the length, CHECKSUM, COUNTER and
+//! standard id and length are a message's. A set is complete when the four frames of its
+//! group for one step (one COUNTER value) have each passed the length, CHECKSUM, COUNTER and
 //! range checks. Every rejected frame is reported by kind, as the fault-counter frame counts
 //! them.
 
 use canbus::CanFrame;
 use suspension_dbc::e2e::{E2eConfig, E2eError, E2eReceiver, E2eSender};
 use suspension_dbc::{
-    DecodeError, Message, MessageSpec, StateBodyPos, StateBodyVel, StateWheelPos, StateWheelVel,
-    SuspCmdCorners, SuspCmdSeat,
+    DecodeError, Message, MessageSpec, SensorBodyMotion, SensorHubAccel, SensorRideHeight,
+    SensorSeat, StateBodyPos, StateBodyVel, StateWheelPos, StateWheelVel, SuspCmdCorners,
+    SuspCmdSeat,
 };
 
 use crate::measurement::{Command, CornerMode, Measurement};
+use crate::observer::model::sensor;
+use crate::observer::SensorReading;
 
 /// Why a frame or a cycle was faulted: the DBC's `FAULT_KIND` table.
 pub use suspension_dbc::FaultKind;
@@ -56,7 +60,7 @@ pub enum Verdict {
     /// Accepted; the set is not complete yet.
     Accepted,
     /// Accepted, and it completed the set of this counter value.
-    Complete(Measurement),
+    Complete,
     /// Rejected.
     Rejected(FaultKind),
     /// Another node's frame of the database (commands, status): not for the measurement.
@@ -106,48 +110,128 @@ pub const STATE_SPECS: [&MessageSpec; 4] = [
     StateWheelVel::SPEC,
 ];
 
-/// Builds measurements from STATE frames.
-#[derive(Debug, Clone)]
-pub struct StateAssembler {
-    receivers: [E2eReceiver; 4],
-    counters: [Option<u8>; 4],
-    current: Measurement,
+/// A SENSOR message's signals folded into the reading, in the observer's sensor order.
+fn fold_sensors(message: &Message, y: &mut SensorReading) {
+    match message {
+        Message::SensorRideHeight(f) => {
+            y[sensor::RIDE..sensor::RIDE + 4].copy_from_slice(&[
+                f.susp_deflection_fl(),
+                f.susp_deflection_fr(),
+                f.susp_deflection_rl(),
+                f.susp_deflection_rr(),
+            ]);
+        }
+        Message::SensorHubAccel(f) => {
+            y[sensor::HUB..sensor::HUB + 4].copy_from_slice(&[
+                f.hub_accel_fl(),
+                f.hub_accel_fr(),
+                f.hub_accel_rl(),
+                f.hub_accel_rr(),
+            ]);
+        }
+        Message::SensorBodyMotion(f) => {
+            y[sensor::BODY_ACCEL] = f.body_vert_accel();
+            y[sensor::PITCH_RATE] = f.body_pitch_rate_meas();
+            y[sensor::ROLL_RATE] = f.body_roll_rate_meas();
+            y[sensor::SEAT_ACCEL] = f.seat_accel();
+        }
+        Message::SensorSeat(f) => y[sensor::SEAT_DEFLECTION] = f.seat_deflection(),
+        _ => {}
+    }
 }
 
-impl StateAssembler {
-    /// With the receivers' E2E settings.
+/// The SENSOR messages, in set order.
+pub const SENSOR_SPECS: [&MessageSpec; 4] = [
+    SensorRideHeight::SPEC,
+    SensorHubAccel::SPEC,
+    SensorBodyMotion::SPEC,
+    SensorSeat::SPEC,
+];
+
+/// Builds sets from the four frames of one group: [`StateAssembler`] or [`SensorAssembler`].
+#[derive(Debug, Clone)]
+pub struct SetAssembler<T> {
+    specs: [&'static MessageSpec; 4],
+    fold: fn(&Message, &mut T),
+    receivers: [E2eReceiver; 4],
+    counters: [Option<u8>; 4],
+    current: T,
+    complete: Option<T>,
+    accepted: u32,
+}
+
+/// STATE frames into measurements.
+pub type StateAssembler = SetAssembler<Measurement>;
+/// SENSOR frames into sensor readings.
+pub type SensorAssembler = SetAssembler<SensorReading>;
+
+impl SetAssembler<Measurement> {
+    /// The STATE group, with the receivers' E2E settings.
     pub fn new(e2e: E2eConfig) -> Self {
-        StateAssembler {
+        Self::of(STATE_SPECS, fold_state, e2e)
+    }
+}
+
+impl SetAssembler<SensorReading> {
+    /// The SENSOR group, with the receivers' E2E settings.
+    pub fn sensors(e2e: E2eConfig) -> Self {
+        Self::of(SENSOR_SPECS, fold_sensors, e2e)
+    }
+}
+
+impl<T: Copy + Default> SetAssembler<T> {
+    fn of(specs: [&'static MessageSpec; 4], fold: fn(&Message, &mut T), e2e: E2eConfig) -> Self {
+        SetAssembler {
+            specs,
+            fold,
             receivers: std::array::from_fn(|_| E2eReceiver::new(e2e)),
             counters: [None; 4],
-            current: Measurement::default(),
+            current: T::default(),
+            complete: None,
+            accepted: 0,
         }
+    }
+
+    /// The group's messages.
+    pub fn specs(&self) -> &[&'static MessageSpec; 4] {
+        &self.specs
     }
 
     /// Forgets partial sets and every sender's history.
     pub fn reset(&mut self) {
         self.receivers.iter_mut().for_each(E2eReceiver::reset);
         self.counters = [None; 4];
+        self.complete = None;
+        self.accepted = 0;
     }
 
     /// Checks one decoded message (E2E, range) and folds it into the set.
     pub fn accept_message(&mut self, message: &Message) -> Verdict {
         let spec = message.spec();
-        let Some(slot) = STATE_SPECS.iter().position(|s| s.id == spec.id) else {
+        let Some(slot) = self.specs.iter().position(|s| s.id == spec.id) else {
             return Verdict::Ignored;
         };
         let counter = match check_payload(&mut self.receivers[slot], spec, message.bytes()) {
             Ok(c) => c,
             Err(kind) => return Verdict::Rejected(kind),
         };
-        fold_state(message, &mut self.current);
+        (self.fold)(message, &mut self.current);
         self.counters[slot] = Some(counter);
+        self.accepted = self.accepted.saturating_add(1);
         if self.counters.iter().all(|c| *c == Some(counter)) {
             self.counters = [None; 4];
-            Verdict::Complete(self.current)
+            self.complete = Some(self.current);
+            Verdict::Complete
         } else {
             Verdict::Accepted
         }
+    }
+
+    /// The last complete set, once; and whether any frame of the group was accepted since
+    /// the last call (a partial set).
+    pub fn take(&mut self) -> (Option<T>, bool) {
+        let accepted = std::mem::take(&mut self.accepted) > 0;
+        (self.complete.take(), accepted)
     }
 }
 

@@ -6,15 +6,16 @@ use std::process::ExitCode;
 use anyhow::{Context, Result};
 use clap::Parser;
 use suspd::alloc_count::CountingAllocator;
-use suspd::config::{Config, LogFormat, Pacing, Settings};
+use suspd::config::{Config, LogFormat, Measurements, Pacing, Settings};
 use suspd::runtime::{run, Signals};
 
 // Counts each thread's allocations, so the run reports the control thread's.
 #[global_allocator]
 static ALLOCATOR: CountingAllocator = CountingAllocator;
 
-/// Active suspension controller: reads STATE frames from a CAN bus, runs a control law at a
-/// fixed rate and writes actuator COMMAND frames.
+/// Active suspension controller: reads the chassis' STATE frames, or its SENSOR frames
+/// through a state observer, from a CAN bus, runs a control law at a fixed rate and writes
+/// actuator COMMAND frames.
 #[derive(Parser, Debug)]
 #[command(version, about)]
 struct Cli {
@@ -31,9 +32,14 @@ struct Cli {
     /// Control rate, Hz (overrides daemon.control_rate_hz).
     #[arg(long)]
     rate: Option<f64>,
-    /// Run a cycle when each STATE set is complete instead of on a fixed rate (lockstep).
+    /// Run a cycle when each set is complete instead of on a fixed rate (lockstep).
     #[arg(long)]
     frame_triggered: bool,
+    /// Measurement frames the laws run from (overrides daemon.measurements): `state` (the
+    /// car's full state, a lab oracle) or `sensor` (ride heights, hub accelerometers, body
+    /// IMU and seat sensors through the observer).
+    #[arg(long, value_name = "GROUP", value_parser = ["state", "sensor"])]
+    measurements: Option<String>,
     /// Log as JSON lines.
     #[arg(long)]
     log_json: bool,
@@ -104,6 +110,11 @@ fn try_main() -> Result<()> {
     }
     if cli.frame_triggered {
         config.daemon.pacing = Pacing::FrameTriggered;
+    }
+    match cli.measurements.as_deref() {
+        Some("sensor") => config.daemon.measurements = Measurements::Sensor,
+        Some(_) => config.daemon.measurements = Measurements::State,
+        None => {}
     }
     if let Some(priority) = cli.priority {
         config.realtime.priority = priority;

@@ -1,41 +1,22 @@
-//! No heap allocation per control cycle after start-up, for every law: a counting global
-//! allocator watches the core's whole cycle (STATE frames in, law, COMMAND and status
-//! frames out).
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicU64, Ordering};
+//! No heap allocation per control cycle after start-up, for every law and on the sensor path:
+//! a counting global allocator watches the core's whole cycle (STATE or SENSOR frames in,
+//! observer, law, COMMAND and status frames out).
 
 use plant_emulator::frames::StateEncoder;
+use suspd::alloc_count::{thread_allocations, CountingAllocator};
 use suspd::controller::{ControllerCore, CoreConfig};
 use suspd::laws::{build, LawConfig, LawName};
 use suspd::Vehicle;
 
-struct Counting;
-
-static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
-
-// SAFETY: forwards to the system allocator, only counting calls.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: same layout contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: ptr came from System.alloc with this layout.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
+// Counts each thread's allocations: the tests of this file run on threads of their own, side
+// by side, and each watches only its own.
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: CountingAllocator = CountingAllocator;
+
+/// This thread's allocations so far.
+fn allocations() -> u64 {
+    thread_allocations().expect("the counting allocator is installed")
+}
 
 /// The STATE frames of step `k`, from the chassis' encoder.
 fn frames(encoder: &mut StateEncoder, k: u64) -> [canbus::CanFrame; 4] {
@@ -46,12 +27,9 @@ fn frames(encoder: &mut StateEncoder, k: u64) -> [canbus::CanFrame; 4] {
 #[test]
 fn a_control_cycle_allocates_nothing_for_any_law() {
     // The counter sees allocations at all.
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = allocations();
     std::hint::black_box(vec![0u8; 64]);
-    assert!(
-        ALLOCATIONS.load(Ordering::Relaxed) > before,
-        "the counting allocator is in use"
-    );
+    assert!(allocations() > before, "the counting allocator is in use");
     let dt = 0.002;
     for law in LawName::ALL {
         let built =
@@ -71,14 +49,14 @@ fn a_control_cycle_allocates_nothing_for_any_law() {
             }
             std::hint::black_box(core.cycle(dt));
         }
-        let before = ALLOCATIONS.load(Ordering::Relaxed);
+        let before = allocations();
         for k in 50..2050 {
             for frame in frames(&mut chassis, k) {
                 core.on_frame(&frame);
             }
             std::hint::black_box(core.cycle(dt));
         }
-        let allocations = ALLOCATIONS.load(Ordering::Relaxed) - before;
+        let allocations = allocations() - before;
         assert_eq!(
             allocations, 0,
             "{law}: {allocations} allocations in 2000 cycles"
@@ -98,13 +76,54 @@ fn an_observer_cycle_allocates_nothing() {
         std::hint::black_box(observer.step(Some(&reading(k))));
         observer.set_input(&command);
     }
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = allocations();
     for k in 50..2050 {
         // Every third cycle without a reading: the predict-only path too.
         let y = reading(k);
         std::hint::black_box(observer.step((k % 3 != 0).then_some(&y)));
         observer.set_input(&command);
     }
-    let allocations = ALLOCATIONS.load(Ordering::Relaxed) - before;
+    let allocations = allocations() - before;
     assert_eq!(allocations, 0, "{allocations} allocations in 2000 cycles");
+}
+
+#[test]
+fn a_control_cycle_on_the_sensor_path_allocates_nothing() {
+    use plant_emulator::frames::SensorEncoder;
+    use plant_emulator::sensors::Sensed;
+    use suspd::observer::{Observer, ObserverConfig};
+    let dt = 0.002;
+    let vehicle = Vehicle::default();
+    let observer = Observer::new(&ObserverConfig::default(), &vehicle, dt).expect("design");
+    let law = build(LawName::Anfsmc, &LawConfig::default(), &vehicle, dt).expect("gains");
+    let mut core = ControllerCore::new(law, CoreConfig::default()).with_observer(observer);
+    let mut chassis = SensorEncoder::new();
+    let set = |chassis: &mut SensorEncoder, k: u64| {
+        let s = (k as f64 * 0.013).sin();
+        chassis.encode(&Sensed {
+            deflection: [0.002 * s; 4],
+            hub_accel: [0.5 * s; 4],
+            body_accel: 0.1 * s,
+            pitch_rate: 0.01 * s,
+            roll_rate: -0.01 * s,
+            seat_accel: 0.1 * s,
+            seat_deflection: 0.001 * s,
+        })
+    };
+    for k in 0..50 {
+        for frame in set(&mut chassis, k) {
+            core.on_frame(&frame);
+        }
+        std::hint::black_box(core.cycle(dt));
+    }
+    let before = allocations();
+    for k in 50..2050 {
+        for frame in set(&mut chassis, k) {
+            core.on_frame(&frame);
+        }
+        std::hint::black_box(core.cycle(dt));
+    }
+    let allocations = allocations() - before;
+    assert_eq!(allocations, 0, "{allocations} allocations in 2000 cycles");
+    assert_eq!(core.state(), suspd::controller::DaemonState::Active);
 }

@@ -82,6 +82,8 @@ pub struct HilRun {
     /// Real time, but suspd runs a cycle as each set completes instead of on its fixed
     /// rate (lockstep implies it).
     pub frame_triggered: bool,
+    /// `state` or `sensor`: the measurement group the emulator publishes and suspd reads.
+    pub measurements: String,
     /// `vcan0`, `can0`, `udp` (loopback, free ports) or an explicit `udp:LOCAL,PEER`
     /// (suspd's side); none picks vcan0 when it is up, else UDP.
     pub bus: Option<String>,
@@ -213,6 +215,7 @@ pub fn run(
     let mut suspd_cmd = Command::new(spec.bin_dir.join("suspd"));
     suspd_cmd
         .args(["--bus", &suspd_bus, "--controller", &spec.controller])
+        .args(["--measurements", &spec.measurements])
         .args(spec.realtime.suspd_args())
         .arg("--stats")
         .arg(spec.out.join("suspd.json"))
@@ -253,6 +256,8 @@ pub fn run(
             &spec.speed.to_string(),
             "--seed",
             &spec.seed.to_string(),
+            "--measurements",
+            &spec.measurements,
         ])
         .args(spec.realtime.emulator_args())
         .arg("--out")

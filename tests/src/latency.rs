@@ -345,6 +345,7 @@ fn echo_stage(spec: &LatencySpec, dir: &Path, cyclictest_bin: Option<&Path>) -> 
 
 fn suspd_stage(spec: &LatencySpec, dir: &Path, frame_triggered: bool) -> Result<Report> {
     let run = HilRun {
+        measurements: "state".into(),
         controller: suspd::config::Config::default().daemon.controller,
         road: "paper-bumps".into(),
         speed: 20.0,

@@ -12,9 +12,11 @@ use plant_emulator::node::PlantNode;
 use plant_emulator::road::{Drive, RoadSpec};
 use plant_emulator::sim::Simulation;
 use plant_emulator::{Car, CarParams};
+use suspd::config::Measurements;
 use suspd::controller::{ControllerCore, CoreConfig};
 use suspd::frames::Verdict;
 use suspd::laws::{self, LawConfig, LawName};
+use suspd::observer::{Observer, ObserverConfig};
 use suspd::Vehicle;
 use suspension_dbc::e2e::E2eConfig;
 
@@ -33,6 +35,9 @@ pub struct Bench {
     pub laws: LawConfig,
     /// Control rate, Hz.
     pub control_rate_hz: f64,
+    /// The STATE group, or the SENSOR group (the car's `[sensors]`, noise on) through
+    /// suspd's observer at its default configuration, as `hil run --measurements` runs them.
+    pub measurements: Measurements,
 }
 
 impl Bench {
@@ -56,6 +61,7 @@ impl Bench {
             vehicle: Vehicle::default(),
             laws: LawConfig::default(),
             control_rate_hz: 500.0,
+            measurements: Measurements::State,
         })
     }
 
@@ -114,6 +120,9 @@ pub enum RunError {
     /// The law cannot be designed.
     #[error(transparent)]
     Law(#[from] laws::lqr::LqrDesignError),
+    /// The observer cannot be designed.
+    #[error(transparent)]
+    Observer(#[from] suspd::observer::ObserverError),
     /// A frame went missing on the in-process bus.
     #[error("lockstep broke at cycle {cycle}: {what}")]
     Lockstep {
@@ -143,6 +152,14 @@ pub fn run(spec: &RunSpec, mut progress: impl FnMut(f64)) -> Result<RunOutcome, 
     let mut plant = PlantNode::new(sim, steps_per_cycle, true, E2eConfig::default());
     let law = laws::build(law_name, &spec.laws, &spec.vehicle, dt)?;
     let mut controller = ControllerCore::new(law, CoreConfig::default());
+    if spec.measurements == Measurements::Sensor {
+        plant = plant.with_measurements(plant_emulator::node::Measurements::Sensor);
+        controller = controller.with_observer(Observer::new(
+            &ObserverConfig::default(),
+            &spec.vehicle,
+            dt,
+        )?);
+    }
     let bus = InProcessBus::new();
     let (mut plant_port, mut controller_port) = (bus.port(), bus.port());
     let cycles = (spec.drive.duration / dt).round() as u64;
@@ -154,14 +171,14 @@ pub fn run(spec: &RunSpec, mut progress: impl FnMut(f64)) -> Result<RunOutcome, 
         trace.heave.push(x[HEAVE]);
         trace.pitch.push(x[PITCH]);
         trace.roll.push(x[ROLL]);
-        for frame in plant.state_frames() {
+        for frame in plant.measurement_frames() {
             plant_port.send(&frame)?;
         }
         while !controller.has_fresh_set() {
             let Some(received) = controller_port.recv_timeout(WAIT)? else {
                 return Err(RunError::Lockstep {
                     cycle,
-                    what: "no complete STATE set".into(),
+                    what: "no complete measurement set".into(),
                 });
             };
             let Some(frame) = received.frame() else {
@@ -170,7 +187,7 @@ pub fn run(spec: &RunSpec, mut progress: impl FnMut(f64)) -> Result<RunOutcome, 
             if let Verdict::Rejected(kind) = controller.on_frame(frame) {
                 return Err(RunError::Lockstep {
                     cycle,
-                    what: format!("STATE frame rejected: {kind:?}"),
+                    what: format!("measurement frame rejected: {kind:?}"),
                 });
             }
         }

@@ -32,6 +32,7 @@ fn out_dir(name: &str) -> PathBuf {
 
 fn spec(name: &str, lockstep: bool, duration: Option<f64>) -> HilRun {
     HilRun {
+        measurements: "state".into(),
         controller: "anfsmc".into(),
         road: "paper-bumps".into(),
         speed: 20.0,
@@ -87,6 +88,39 @@ fn lockstep_between_processes_matches_the_in_process_loop_byte_for_byte() {
     assert!(
         first.starts_with('(') && first.contains(") udp0 200#"),
         "{first}"
+    );
+}
+
+#[test]
+fn lockstep_on_the_sensor_path_between_processes_matches_the_in_process_loop_byte_for_byte() {
+    // The emulator's sensors (noise on, seeded) and suspd's observer, as two processes over
+    // UDP and in one: the same readings, estimates and commands to the last bit.
+    let _serial = serial();
+    let mut spec = spec("run-lockstep-sensor", true, Some(6.0));
+    spec.measurements = "sensor".into();
+    let report =
+        serde_json::to_value(run(&spec, choose_bus(Some("udp")).unwrap(), |_| {}).unwrap())
+            .unwrap();
+    let mut bench = Bench::new(RoadSpec::PaperBumps, 20.0, 1, Some(6.0)).unwrap();
+    bench.measurements = suspd::config::Measurements::Sensor;
+    let reference = serde_json::to_value(
+        hil::lockstep::run(&bench.spec(LawName::Anfsmc), |_| {})
+            .unwrap()
+            .metrics,
+    )
+    .unwrap();
+    assert_eq!(
+        serde_json::to_string(&report["metrics"]).unwrap(),
+        serde_json::to_string(&reference).unwrap()
+    );
+    assert_eq!(report["faults"]["failsafe_entries"], 0);
+    // The SENSOR group was on the wire, not STATE.
+    let log = std::fs::read_to_string(spec.out.join("can.log")).unwrap();
+    assert!(log.contains(" udp0 210#") && !log.contains(" udp0 200#"));
+    // And it is not the full-state run: the observer's estimate is not the state.
+    assert_ne!(
+        serde_json::to_string(&report["metrics"]).unwrap(),
+        serde_json::to_string(&in_process(Some(6.0))).unwrap()
     );
 }
 
@@ -330,7 +364,12 @@ fn sigkill_trips_the_emulators_watchdog_and_a_restarted_suspd_takes_control_agai
     std::fs::create_dir_all(&dir).unwrap();
     let bins = sibling_binaries().unwrap();
     let (daemon_bus, emulator_bus, _) = choose_bus(Some("udp")).unwrap();
-    let start_daemon = || start_suspd(&daemon_bus, "anfsmc");
+    // Both at real-time priority where permitted, as `hil run` runs them: at the default
+    // scheduler a host stall of suspd trips the watchdog besides the kill.
+    let plan = RealtimePlan::where_permitted();
+    let start_daemon = || {
+        sensor_faults::start_suspd_with(&daemon_bus, "anfsmc", &plan.suspd_args(), Stdio::null())
+    };
     let mut daemon = start_daemon();
     let emulator = Command::new(bins.join("plant-emulator"))
         .args([
@@ -342,6 +381,7 @@ fn sigkill_trips_the_emulators_watchdog_and_a_restarted_suspd_takes_control_agai
             "--duration",
             "3",
         ])
+        .args(plan.emulator_args())
         .arg("--out")
         .arg(&dir)
         .stdout(Stdio::null())
@@ -366,15 +406,29 @@ fn sigkill_trips_the_emulators_watchdog_and_a_restarted_suspd_takes_control_agai
     // The kill came 1.3 s after the emulator started: its trip is the one whose last command
     // was in [1.0, 1.6] s of simulated time. A host stall of suspd of 20 ms before or after
     // it trips the watchdog too; that is a real-time fault of this shared machine, seen about
-    // once in 20 runs: at most one such trip is allowed, and each must be resumed from.
+    // once in 20 runs: at most one such episode is allowed, and each trip must be resumed
+    // from.
     let at_kill: Vec<_> = events
         .iter()
         .filter(|e| (1.0..1.6).contains(&e["last_command"].as_f64().unwrap()))
         .collect();
     assert_eq!(at_kill.len(), 1, "one trip at the kill: {events:?}");
+    // One host stall can hold the VM back twice within a fraction of a second (two trips
+    // 42 ms apart were seen): trips besides the kill's under 0.5 s apart are one episode.
+    let mut others: Vec<f64> = events
+        .iter()
+        .filter(|e| !(1.0..1.6).contains(&e["last_command"].as_f64().unwrap()))
+        .map(|e| e["tripped"].as_f64().unwrap())
+        .collect();
+    others.sort_by(f64::total_cmp);
+    let episodes = others
+        .iter()
+        .zip(std::iter::once(&f64::NEG_INFINITY).chain(others.iter()))
+        .filter(|(t, before)| *t - *before >= 0.5)
+        .count();
     assert!(
-        events.len() <= 2,
-        "at most one trip besides the kill's: {events:?}"
+        episodes <= 1,
+        "at most one stall episode besides the kill's trip: {events:?}"
     );
     if events.len() > 1 {
         eprintln!("a trip besides the kill's (a host stall of suspd): {events:?}");

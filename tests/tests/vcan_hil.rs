@@ -25,6 +25,7 @@ fn spec(name: &str, lockstep: bool, duration: f64) -> HilRun {
     let out: PathBuf = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
     let _ = std::fs::remove_dir_all(&out);
     HilRun {
+        measurements: "state".into(),
         controller: "anfsmc".into(),
         road: "paper-bumps".into(),
         speed: 20.0,

@@ -50,6 +50,9 @@ pub struct ObserverConfig {
     pub chi2_peer_ratio: f64,
     /// Cycles a flagged sensor's sum must stay below the threshold before it is used again.
     pub chi2_clear_cycles: u32,
+    /// No test while a ride height reads beyond this share of the rattle space: the bump
+    /// stops and progressive springs there are not in the linear model.
+    pub chi2_pause_travel: f64,
     /// Cycles after a start or reset before the tests run: the filter starts from the car at
     /// rest on a flat road and needs this long to find the real one.
     pub chi2_start_cycles: u32,
@@ -80,6 +83,7 @@ impl Default for ObserverConfig {
             chi2_peer_ratio: 3.0,
             chi2_clear_cycles: 500,
             chi2_start_cycles: 500,
+            chi2_pause_travel: 0.6,
         }
     }
 }
@@ -121,6 +125,7 @@ impl ObserverConfig {
             ("fallback_speed", self.fallback_speed),
             ("chi2_threshold", self.chi2_threshold),
             ("chi2_peer_ratio", self.chi2_peer_ratio),
+            ("chi2_pause_travel", self.chi2_pause_travel),
         ];
         for (key, v) in positive {
             if !(v.is_finite() && v > 0.0) {

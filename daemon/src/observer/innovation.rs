@@ -102,6 +102,13 @@ impl InnovationMonitor {
         self.filled = 0;
     }
 
+    /// A cycle without a test: the windows start again once the tests resume.
+    pub fn pause(&mut self) {
+        if self.filled > 0 {
+            self.restart_windows();
+        }
+    }
+
     /// Forgets every window and flag (the filter starts again).
     pub fn reset(&mut self) {
         self.restart_windows();

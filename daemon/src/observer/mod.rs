@@ -99,6 +99,7 @@ pub struct Observer {
     input: SVector<f64, M>,
     monitor: InnovationMonitor,
     nominal_damping: f64,
+    pause_deflection: f64,
     deflection_rate: [[f64; 8]; 4],
     predicted_cycles: u64,
 }
@@ -136,6 +137,7 @@ impl Observer {
                 config.chi2_start_cycles,
             ),
             nominal_damping: vehicle.damping,
+            pause_deflection: config.chi2_pause_travel * vehicle.rattle_space,
             deflection_rate: std::array::from_fn(|c| corner_gradient(vehicle, c)),
             predicted_cycles: 0,
         };
@@ -227,19 +229,24 @@ impl Observer {
             Some(g) => g.innovation_variance,
             None => design.gains.all.innovation_variance,
         };
-        let change = self.monitor.observe(&nu, &variance, &fitted);
+        // Near the bump stops the linear model is not the car: no test there.
+        let near_stops = y[model::sensor::RIDE..model::sensor::RIDE + 4]
+            .iter()
+            .any(|d| d.abs() > self.pause_deflection);
+        let change = if near_stops {
+            self.monitor.pause();
+            Change::None
+        } else {
+            self.monitor.observe(&nu, &variance, &fitted)
+        };
         let (status, x) = match self.gain() {
             Some(g) => (EstimateStatus::Updated, prior + g.k * SVector::from(nu)),
-            None => {
-                // Keep the estimate near the car on the sensors left (the loop is in
-                // failsafe), so a sensor that recovers can clear.
-                let flagged = self.monitor.flagged();
-                let kept: [f64; NY] = std::array::from_fn(|i| if flagged[i] { 0.0 } else { nu[i] });
-                (
-                    EstimateStatus::Unobservable,
-                    prior + design.gains.all.k * SVector::from(kept),
-                )
-            }
+            // The loop is in failsafe: the full gain on every sensor keeps the filter stable
+            // (a gain with a column zeroed is not), so a sensor that recovers can clear.
+            None => (
+                EstimateStatus::Unobservable,
+                prior + design.gains.all.k * SVector::from(nu),
+            ),
         };
         self.x = x;
         self.estimate(status, change)

@@ -27,9 +27,10 @@ use canbus::{BusError, BusSpec, CanFrame, Transport};
 use crossbeam_channel::Receiver;
 use serde::{Deserialize, Serialize};
 use suspension_dbc::e2e::E2eConfig;
+use suspension_dbc::FrameGroup;
 
 use crate::alloc_count;
-use crate::config::{Config, ConfigError, Pacing, Settings};
+use crate::config::{Config, ConfigError, Measurements, Pacing, Settings};
 use crate::controller::{ControllerCore, CoreConfig, DaemonState};
 use crate::frames::{FaultKind, Verdict};
 use crate::laws;
@@ -143,7 +144,7 @@ pub(crate) enum Telemetry {
     Overrun(u64),
     BusError(String),
     /// SENSOR-group frames are on the bus; this daemon reads the STATE group.
-    SensorGroupSeen(u16),
+    UnreadGroupSeen(u16, FrameGroup),
     /// A real-time option a thread could not apply.
     Realtime(String),
 }
@@ -177,7 +178,7 @@ impl Intake {
 
     fn take(&mut self, stamped: Stamped, core: &mut ControllerCore, clock: &impl Clock) {
         let start = clock.now_ns();
-        if let Verdict::Complete(_) = core.on_event(&stamped.event) {
+        if let Verdict::Complete = core.on_event(&stamped.event) {
             self.newest_set = (stamped.stamp, stamped.mono_ns);
         }
         self.receive_ns += clock.now_ns().saturating_sub(start);
@@ -193,9 +194,13 @@ fn telemetry_loop(events: Receiver<Telemetry>) {
             }
             Telemetry::BusError(e) => tracing::error!(error = %e, "bus receive"),
             Telemetry::Realtime(warning) => tracing::warn!("{warning}"),
-            Telemetry::SensorGroupSeen(id) => tracing::warn!(
+            Telemetry::UnreadGroupSeen(id, FrameGroup::Sensor) => tracing::warn!(
                 id = format!("{id:#05x}"),
-                "SENSOR-group frames on the bus: this suspd reads the STATE group (start the emulator with --measurements state)"
+                "SENSOR-group frames on the bus: this suspd reads the STATE group (start the emulator with --measurements state, or suspd with measurements = \"sensor\")"
+            ),
+            Telemetry::UnreadGroupSeen(id, _) => tracing::warn!(
+                id = format!("{id:#05x}"),
+                "STATE-group frames on the bus: this suspd reads the SENSOR group (start the emulator with --measurements sensor, or suspd with measurements = \"state\")"
             ),
         }
     }
@@ -251,12 +256,19 @@ pub fn run(
     let mut tx = rx.try_clone()?;
     let law = laws::build(law_name, &config.laws, &config.vehicle, dt)?;
     let mut core = ControllerCore::new(law, core_config(config));
+    if let Some(observer) = settings.observer.clone() {
+        core = core.with_observer(observer);
+    }
 
     // Pinned first: every thread started below inherits the CPU.
     let pin_warning = realtime::pin(&settings.realtime);
     let (telemetry_tx, telemetry_rx) = crossbeam_channel::bounded::<Telemetry>(256);
     let dropped = Arc::new(AtomicU64::new(0));
-    let reader = BusReader::new(rx, telemetry_tx.clone());
+    let read_group = match config.daemon.measurements {
+        Measurements::Sensor => FrameGroup::Sensor,
+        Measurements::State => FrameGroup::State,
+    };
+    let reader = BusReader::new(rx, telemetry_tx.clone(), read_group);
     let mut source = match config.daemon.pacing {
         Pacing::FrameTriggered => Source::Direct(reader),
         Pacing::FixedRate => {
@@ -451,7 +463,11 @@ fn reload(path: &Option<PathBuf>, law: laws::LawName, dt: f64, core: &mut Contro
         Ok(fresh) => match laws::build(law, &fresh.file.laws, &fresh.file.vehicle, dt) {
             Ok(new_law) => {
                 core.replace_law(new_law);
-                tracing::info!(path = %path.display(), "SIGHUP: law gains and vehicle reloaded");
+                // The observer the check designed from the new file (its estimate restarts).
+                if let (Some(observer), true) = (fresh.observer, core.observer().is_some()) {
+                    core.replace_observer(observer);
+                }
+                tracing::info!(path = %path.display(), "SIGHUP: law gains, vehicle and observer reloaded");
             }
             Err(e) => tracing::error!(error = %e, "SIGHUP: reload refused"),
         },

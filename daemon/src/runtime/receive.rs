@@ -1,5 +1,5 @@
-//! Reading the bus: each frame or error frame stamped on receipt, SENSOR-group frames
-//! noticed once, receive errors reported once each. At a fixed rate a receive thread reads
+//! Reading the bus: each frame or error frame stamped on receipt, frames of the measurement
+//! group suspd does not read (STATE or SENSOR) noticed once, receive errors reported once each. At a fixed rate a receive thread reads
 //! and queues to the control thread; frame-triggered, the control thread reads itself, so
 //! no thread hand-off sits between a set's last frame and its command.
 
@@ -29,16 +29,27 @@ pub(crate) struct BusReader {
     rx: Box<dyn Transport>,
     telemetry: Sender<Telemetry>,
     last_error: String,
-    sensor_group_seen: bool,
+    unread_group: FrameGroup,
+    unread_group_seen: bool,
 }
 
 impl BusReader {
-    pub(crate) fn new(rx: Box<dyn Transport>, telemetry: Sender<Telemetry>) -> Self {
+    /// A reader for a suspd that reads the `read` group (STATE or SENSOR).
+    pub(crate) fn new(
+        rx: Box<dyn Transport>,
+        telemetry: Sender<Telemetry>,
+        read: FrameGroup,
+    ) -> Self {
         Self {
             rx,
             telemetry,
             last_error: String::new(),
-            sensor_group_seen: false,
+            unread_group: if read == FrameGroup::Sensor {
+                FrameGroup::State
+            } else {
+                FrameGroup::Sensor
+            },
+            unread_group_seen: false,
         }
     }
 
@@ -49,13 +60,13 @@ impl BusReader {
             Ok(Some(r)) => {
                 let stamp = r.kernel_timestamp.unwrap_or_else(SystemTime::now);
                 let mono_ns = clock::monotonic_ns();
-                if let (false, Some(frame)) = (self.sensor_group_seen, r.frame()) {
+                if let (false, Some(frame)) = (self.unread_group_seen, r.frame()) {
                     if let Ok(m) = Message::from_frame(frame) {
-                        if m.spec().group == FrameGroup::Sensor {
-                            self.sensor_group_seen = true;
+                        if m.spec().group == self.unread_group {
+                            self.unread_group_seen = true;
                             let _ = self
                                 .telemetry
-                                .try_send(Telemetry::SensorGroupSeen(m.spec().id));
+                                .try_send(Telemetry::UnreadGroupSeen(m.spec().id, m.spec().group));
                         }
                     }
                 }

@@ -73,6 +73,10 @@ struct RunArgs {
     /// Wait for each command before stepping (as fast as the two processes go).
     #[arg(long)]
     lockstep: bool,
+    /// `state`: the emulator publishes the car's full state and suspd's laws read it (a lab
+    /// oracle); `sensor`: it publishes its sensors (noise on) and suspd runs its observer.
+    #[arg(long, value_parser = ["state", "sensor"], default_value = "state")]
+    measurements: String,
     /// vcan0, can0, udp (loopback) or udp:LOCAL,PEER for suspd's side; default: vcan0 if up, else udp.
     #[arg(long)]
     bus: Option<String>,
@@ -242,6 +246,7 @@ fn hil_run(args: &RunArgs) -> Result<()> {
         duration: args.drive.duration,
         lockstep: args.lockstep,
         frame_triggered: false,
+        measurements: args.measurements.clone(),
         rate_hz: None,
         bus: args.bus.clone(),
         out: args.out.clone(),

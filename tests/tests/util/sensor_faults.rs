@@ -18,8 +18,14 @@ pub fn start_suspd(bus: &str, law: &str) -> Child {
 
 /// The same, with suspd's log (stderr) going to `log`.
 pub fn start_suspd_logging_to(bus: &str, law: &str, log: Stdio) -> Child {
+    start_suspd_with(bus, law, &[], log)
+}
+
+/// suspd with more arguments (real-time options, say), its log going to `log`.
+pub fn start_suspd_with(bus: &str, law: &str, extra: &[String], log: Stdio) -> Child {
     let mut daemon = Command::new(sibling_binaries().unwrap().join("suspd"))
         .args(["--bus", bus, "--controller", law])
+        .args(extra)
         .stdout(Stdio::piped())
         .stderr(log)
         .spawn()

@@ -1,0 +1,156 @@
+//! The control core on the SENSOR group through the observer, driving the emulator's car in
+//! lockstep in one process: it takes control from the car's sensors, bridges a set missing
+//! a frame for at most two cycles, goes to failsafe when the group falls silent, and stays
+//! waiting on the STATE group.
+
+#![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
+
+use canbus::CanFrame;
+use plant_emulator::node::{Measurements, PlantNode};
+use plant_emulator::road::{Drive, RoadSpec};
+use plant_emulator::sim::Simulation;
+use plant_emulator::{Car, CarParams};
+use suspd::controller::{ControllerCore, CoreConfig, DaemonState, MAX_BRIDGED_CYCLES};
+use suspd::laws::{build, LawConfig, LawName};
+use suspd::observer::{Observer, ObserverConfig};
+use suspd::Vehicle;
+
+const DT: f64 = 0.002;
+
+fn plant(measurements: Measurements, seconds: f64) -> PlantNode {
+    let params = CarParams::default();
+    let g = &params.geometry;
+    let road = RoadSpec::Iso8608('C')
+        .build(
+            Drive {
+                speed: 20.0,
+                duration: seconds,
+                seed: 1,
+            },
+            g.cg_to_front_axle + g.cg_to_rear_axle,
+        )
+        .unwrap();
+    PlantNode::new(
+        Simulation::new(Car::new(params), road),
+        2,
+        true,
+        Default::default(),
+    )
+    .with_measurements(measurements)
+}
+
+fn core() -> ControllerCore {
+    let vehicle = Vehicle::default();
+    let law = build(LawName::AnfsmcFixed, &LawConfig::default(), &vehicle, DT).unwrap();
+    let observer = Observer::new(&ObserverConfig::default(), &vehicle, DT).unwrap();
+    ControllerCore::new(law, CoreConfig::default()).with_observer(observer)
+}
+
+/// One lockstep cycle; `keep` says which of the plant's frames reach the core.
+fn cycle(
+    plant: &mut PlantNode,
+    core: &mut ControllerCore,
+    keep: impl Fn(&CanFrame) -> bool,
+) -> suspd::controller::CycleOutput {
+    for frame in plant.measurement_frames().filter(|f| keep(f)) {
+        core.on_frame(&frame);
+    }
+    let out = core.cycle(DT);
+    for frame in &out.command_frames {
+        plant.on_frame(frame);
+    }
+    plant.advance();
+    out
+}
+
+#[test]
+fn the_core_takes_control_from_the_sensors_and_moves_the_actuators() {
+    let mut plant = plant(Measurements::Sensor, 4.0);
+    let mut core = core();
+    let mut peak: f64 = 0.0;
+    for k in 0..2000 {
+        let out = cycle(&mut plant, &mut core, |_| true);
+        assert_eq!(out.state, DaemonState::Active, "cycle {k}");
+        peak = out.command.corners.iter().fold(peak, |m, f| m.max(f.abs()));
+    }
+    assert!(peak > 100.0, "peak corner force {peak} N");
+    assert_eq!(core.failsafe_entries(), 0);
+    assert_eq!(core.bridged_cycles(), 0);
+    assert!(plant.metrics().force_peak > 100.0);
+}
+
+#[test]
+fn a_set_missing_a_frame_is_bridged_for_two_cycles_then_the_loop_fails_safe() {
+    let mut plant = plant(Measurements::Sensor, 4.0);
+    let mut core = core();
+    for _ in 0..600 {
+        cycle(&mut plant, &mut core, |_| true);
+    }
+    // The hub-acceleration frame (0x211) stops: two cycles are predicted through and still
+    // count as cycles with a set; from the third the sets are stale, and after the sensor
+    // timeout (3 cycles) the core is in failsafe.
+    let hubs_lost = |f: &CanFrame| f.id().raw() != 0x211;
+    let mut states = Vec::new();
+    for _ in 0..(MAX_BRIDGED_CYCLES + 4) {
+        let out = cycle(&mut plant, &mut core, hubs_lost);
+        states.push((out.state, out.fresh));
+    }
+    assert_eq!(core.bridged_cycles(), u64::from(MAX_BRIDGED_CYCLES));
+    assert_eq!(
+        states,
+        [
+            (DaemonState::Active, true),
+            (DaemonState::Active, true),
+            (DaemonState::Active, false),
+            (DaemonState::Active, false),
+            (DaemonState::Failsafe, false),
+            (DaemonState::Failsafe, false),
+        ]
+    );
+}
+
+#[test]
+fn one_frame_lost_now_and_then_is_bridged_and_never_costs_control() {
+    let mut plant = plant(Measurements::Sensor, 4.0);
+    let mut core = core();
+    for k in 0..1500u32 {
+        let out = cycle(&mut plant, &mut core, |f| {
+            !(k % 50 == 25 && f.id().raw() == 0x210)
+        });
+        assert_eq!(out.state, DaemonState::Active, "cycle {k}");
+    }
+    assert_eq!(core.bridged_cycles(), 30);
+}
+
+#[test]
+fn silence_of_the_whole_group_means_failsafe_within_three_cycles() {
+    let mut plant = plant(Measurements::Sensor, 4.0);
+    let mut core = core();
+    for _ in 0..600 {
+        cycle(&mut plant, &mut core, |_| true);
+    }
+    let states: Vec<DaemonState> = (0..4)
+        .map(|_| cycle(&mut plant, &mut core, |_| false).state)
+        .collect();
+    assert_eq!(
+        states,
+        [
+            DaemonState::Active,
+            DaemonState::Active,
+            DaemonState::Failsafe,
+            DaemonState::Failsafe
+        ]
+    );
+    assert_eq!(core.bridged_cycles(), 0, "silence is never bridged");
+}
+
+#[test]
+fn on_the_state_group_a_sensor_core_stays_waiting_and_commands_nothing() {
+    let mut plant = plant(Measurements::State, 1.0);
+    let mut core = core();
+    for _ in 0..200 {
+        let out = cycle(&mut plant, &mut core, |_| true);
+        assert_eq!(out.state, DaemonState::WaitingForSensors);
+        assert_eq!(out.command.corners, [0.0; 4]);
+    }
+}

@@ -1,6 +1,6 @@
-//! No heap allocation per control cycle after start-up, for every law and on the sensor path:
-//! a counting global allocator watches the core's whole cycle (STATE or SENSOR frames in,
-//! observer, law, COMMAND and status frames out).
+//! No heap allocation per control cycle after start-up, for every law and on the sensor path,
+//! failsafe entry and recovery included: a counting global allocator watches the core's whole
+//! cycle (STATE or SENSOR frames in, observer, law, COMMAND and status frames out).
 
 use plant_emulator::frames::StateEncoder;
 use suspd::alloc_count::{thread_allocations, CountingAllocator};
@@ -51,12 +51,22 @@ fn a_control_cycle_allocates_nothing_for_any_law() {
         }
         let before = allocations();
         for k in 50..2050 {
-            for frame in frames(&mut chassis, k) {
-                core.on_frame(&frame);
+            // Sets withheld for 5 cycles from k = 1000: a failsafe entry (the law is reset)
+            // and, 25 good cycles later, the return to active, inside the counted stretch.
+            if !(1000..1005).contains(&k) {
+                for frame in frames(&mut chassis, k) {
+                    core.on_frame(&frame);
+                }
             }
             std::hint::black_box(core.cycle(dt));
         }
         let allocations = allocations() - before;
+        assert_eq!(
+            core.failsafe_entries(),
+            1,
+            "{law}: the stretch has a failsafe entry"
+        );
+        assert_eq!(core.state(), suspd::controller::DaemonState::Active);
         assert_eq!(
             allocations, 0,
             "{law}: {allocations} allocations in 2000 cycles"

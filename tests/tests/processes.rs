@@ -155,13 +155,14 @@ fn real_time_between_processes_has_at_most_one_failsafe_and_without_one_stays_wi
         report["realtime"]["emulator_priority"],
         serde_json::json!(spec.realtime.emulator_priority)
     );
-    // The whole control thread, not only the core, allocates nothing in its loop.
+    eprintln!("faults: {}", report["faults"]);
+    // The whole control thread, not only the core, allocates nothing in its loop (a
+    // failsafe entry's law reset included).
     assert_eq!(
         report["memory"]["control_thread_allocations"], 0,
         "{}",
         report["memory"]
     );
-    eprintln!("faults: {}", report["faults"]);
     assert!(
         failsafe <= 1,
         "{failsafe} failsafe entries on the road: {}",

@@ -111,8 +111,10 @@ impl Network {
 
     fn reset(&mut self) {
         let i = &self.initial;
-        self.g = i.g.clone();
-        self.sigma = i.sigma.clone();
+        // clone_from, not clone: the shapes match, so the buffers are reused and a reset
+        // (every failsafe entry, on the control thread) allocates nothing.
+        self.g.clone_from(&i.g);
+        self.sigma.clone_from(&i.sigma);
         self.w.copy_from_slice(&i.w);
         self.lambda.copy_from_slice(&i.lambda);
         self.psi.copy_from_slice(&i.psi);

@@ -168,15 +168,13 @@ fn real_time_between_processes_has_at_most_one_failsafe_and_without_one_stays_wi
         "{failsafe} failsafe entries on the road: {}",
         report["faults"]
     );
-    // A whole-VM stall of over 20 ms trips the car's actuator watchdog without a failsafe:
-    // one such trip is allowed too, and a run with one is not held to 5 % either.
-    let trips = report["faults"]["watchdog_trips_s"]
-        .as_array()
-        .unwrap()
-        .len();
+    // A whole-VM stall of over 20 ms trips the car's actuator watchdog without a failsafe,
+    // sometimes several times within a second: one such episode is allowed too, and a run
+    // with one is not held to 5 % either.
+    let trips = watchdog_trips(&report);
     assert!(
-        trips <= 1,
-        "{trips} actuator-watchdog trips: {}",
+        stall_episodes(&trips) <= 1,
+        "actuator-watchdog trips in more than one episode: {}",
         report["faults"]
     );
     for o in ["seat", "heave", "pitch", "roll"] {
@@ -187,7 +185,7 @@ fn real_time_between_processes_has_at_most_one_failsafe_and_without_one_stays_wi
                 100.0 * (a / b - 1.0)
             );
             assert!(a.is_finite() && a > 0.0);
-            if failsafe == 0 && trips == 0 {
+            if failsafe == 0 && trips.is_empty() {
                 assert!((a / b - 1.0).abs() < 0.05, "{o}.{k}: {a} vs in-process {b}");
             }
         }
@@ -660,7 +658,7 @@ fn the_receive_and_control_threads_run_at_the_configured_fifo_priority() {
 }
 
 #[test]
-fn under_a_cpu_hog_at_real_time_priority_the_demo_has_at_most_one_failsafe_and_one_stall_episode_and_without_either_stays_within_1_percent(
+fn under_a_cpu_hog_at_real_time_priority_the_demo_has_at_most_one_failsafe_and_few_late_sets_and_undisturbed_stays_within_1_percent(
 ) {
     let _serial = serial();
     let spec = spec("run-under-load", false, None);
@@ -676,33 +674,41 @@ fn under_a_cpu_hog_at_real_time_priority_the_demo_has_at_most_one_failsafe_and_o
     };
     let reference = in_process(None);
     // With every hot thread at SCHED_FIFO and car and controller on one CPU, the hog
-    // (default scheduler) cannot delay the loop; what is left is this VM's host holding the
-    // vCPU back, now and then for over 20 ms (cyclictest sees the same beside the same hog):
-    // that trips the car's 20 ms actuator watchdog or, rarely, suspd's failsafe. One stall
-    // episode can hold the VM back more than once within a fraction of a second (two trips
-    // 76 ms apart were seen), so trips under 0.5 s apart are one episode. Allowed in the
-    // 24 s road: one failsafe entry and one episode of watchdog trips; a run with neither
-    // is the in-process run to 1 %.
-    let failsafe = report["faults"]["failsafe_entries"].as_u64().unwrap();
-    let trips: Vec<f64> = report["faults"]["watchdog_trips_s"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|t| t.as_f64().unwrap())
-        .collect();
-    let episodes = trips
-        .iter()
-        .zip(std::iter::once(&f64::NEG_INFINITY).chain(&trips))
-        .filter(|(t, previous)| **t - **previous >= 0.5)
-        .count();
-    eprintln!("faults under load: {}", report["faults"]);
+    // (default scheduler) cannot delay the loop: without real time the same run logs 23-65
+    // failsafe entries and 255-576 cycles without a fresh set, with it 0 and at most 39.
+    // What is left is this VM's host holding the whole VM back: stretches of a few ms make
+    // late sets and skipped cycles, stalls over 20 ms trip the car's actuator watchdog (both
+    // processes stand still, so suspd sees no gap), and one stall episode can trip it
+    // several times within a second (nine trips 100 ms apart were seen). The bounds: one
+    // failsafe entry, late sets on at most 1 % of the cycles, two episodes of watchdog trips.
+    // The figures: a run with no failsafe, trip or skipped cycle is the in-process run to
+    // 1 %; one with skipped cycles but neither failsafe nor trip to 3 % (ten skipped cycles
+    // moved pitch 1.1 %); a trip zeroes the forces for a while and is not compared.
+    let faults = &report["faults"];
+    eprintln!("faults under load: {faults}");
     eprintln!("latency under load: {}", report["latency"]["wake_up"]);
+    let failsafe = faults["failsafe_entries"].as_u64().unwrap();
+    let overruns = faults["overruns"].as_u64().unwrap();
+    let late = faults["rejected_by_kind"]["SensorTimeout"]
+        .as_u64()
+        .unwrap();
+    let cycles = report["latency"]["wake_up"]["count"].as_u64().unwrap();
+    let trips = watchdog_trips(&report);
+    let episodes = stall_episodes(&trips);
     assert!(failsafe <= 1, "{failsafe} failsafe entries under load");
     assert!(
-        episodes <= 1,
+        late * 100 <= cycles,
+        "{late} of {cycles} cycles without a fresh set under load"
+    );
+    assert!(
+        episodes <= 2,
         "{episodes} episodes of actuator-watchdog trips under load: {trips:?}"
     );
-    let clean = failsafe == 0 && trips.is_empty();
+    let bound = match (failsafe, trips.is_empty(), overruns) {
+        (0, true, 0) => Some(0.01),
+        (0, true, _) => Some(0.03),
+        _ => None,
+    };
     for o in ["seat", "heave", "pitch", "roll"] {
         for k in ["rms_disp", "rms_acc"] {
             let (a, b) = (
@@ -710,11 +716,34 @@ fn under_a_cpu_hog_at_real_time_priority_the_demo_has_at_most_one_failsafe_and_o
                 reference[o][k].as_f64().unwrap(),
             );
             eprintln!("{o}.{k}: {:+.3} % under load", 100.0 * (a / b - 1.0));
-            if clean {
-                assert!((a / b - 1.0).abs() < 0.01, "{o}.{k}: {a} vs in-process {b}");
+            assert!(a.is_finite() && a > 0.0);
+            if let Some(bound) = bound {
+                assert!(
+                    (a / b - 1.0).abs() < bound,
+                    "{o}.{k}: {a} vs in-process {b}"
+                );
             }
         }
     }
+}
+
+/// When the car's actuator watchdog tripped, seconds into the road.
+fn watchdog_trips(report: &serde_json::Value) -> Vec<f64> {
+    report["faults"]["watchdog_trips_s"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t.as_f64().unwrap())
+        .collect()
+}
+
+/// Watchdog trips under 0.5 s apart are one stall episode of the host.
+fn stall_episodes(trips: &[f64]) -> usize {
+    trips
+        .iter()
+        .zip(std::iter::once(&f64::NEG_INFINITY).chain(trips))
+        .filter(|(t, previous)| **t - **previous >= 0.5)
+        .count()
 }
 
 #[test]

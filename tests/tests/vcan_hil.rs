@@ -122,13 +122,15 @@ fn measurement_real_time_on_vcan0_in_the_vm() {
     assert!(faults["overruns"].is_number());
     assert_eq!(report["mode"], "real time");
     // How many cycles had a fresh set is timing too (a slow VM run overran 724 of 2000 and
-    // measured 946): the figure must exist, not reach a count.
-    let measured = report["latency"]["sensor_to_actuator"]["count"]
-        .as_u64()
-        .unwrap();
+    // measured 946): the figure must exist and, one sample per command written after a
+    // fresh set, be at most one per control cycle (a run measured 2003 in 2200 cycles, the
+    // lead-in before the road included).
+    let latency = &report["latency"];
+    let measured = latency["sensor_to_actuator"]["count"].as_u64().unwrap();
+    let cycles = latency["compute"]["count"].as_u64().unwrap();
     assert!(
-        (1..=2000).contains(&measured),
-        "{measured} sensor-to-actuator samples"
+        (1..=cycles).contains(&measured),
+        "{measured} sensor-to-actuator samples in {cycles} cycles"
     );
 }
 

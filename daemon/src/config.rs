@@ -35,7 +35,7 @@ pub struct DaemonSection {
     /// Bus: `vcan0`, `can0`, or `udp:LOCAL,PEER`.
     pub bus: String,
     /// Control law (`passive`, `semi-active`, `skyhook`, `pid`, `smc-sat`, `smc-tanh`, `lqr`,
-    /// `anfsmc`, `anfsmc-fixed`).
+    /// `anfsmc`, `anfsmc-fixed`, `anfsmc-eq`, `anfsmc-eq-fixed`).
     pub controller: String,
     /// Control cycles per second.
     pub control_rate_hz: f64,
@@ -63,7 +63,7 @@ impl Default for DaemonSection {
     fn default() -> Self {
         DaemonSection {
             bus: "vcan0".into(),
-            controller: "anfsmc".into(),
+            controller: "anfsmc-eq".into(),
             control_rate_hz: 500.0,
             pacing: Pacing::FixedRate,
             measurements: Measurements::State,

@@ -26,7 +26,7 @@ struct Cli {
     #[arg(long)]
     bus: Option<String>,
     /// Control law (overrides daemon.controller): passive, semi-active, skyhook, pid,
-    /// smc-sat, smc-tanh, lqr, anfsmc, anfsmc-fixed.
+    /// smc-sat, smc-tanh, lqr, anfsmc (the paper's), anfsmc-fixed, anfsmc-eq, anfsmc-eq-fixed.
     #[arg(long)]
     controller: Option<String>,
     /// Control rate, Hz (overrides daemon.control_rate_hz).

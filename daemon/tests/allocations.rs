@@ -105,7 +105,7 @@ fn a_control_cycle_on_the_sensor_path_allocates_nothing() {
     let dt = 0.002;
     let vehicle = Vehicle::default();
     let observer = Observer::new(&ObserverConfig::default(), &vehicle, dt).expect("design");
-    let law = build(LawName::Anfsmc, &LawConfig::default(), &vehicle, dt).expect("gains");
+    let law = build(LawName::AnfsmcEq, &LawConfig::default(), &vehicle, dt).expect("gains");
     let mut core = ControllerCore::new(law, CoreConfig::default()).with_observer(observer);
     let mut chassis = SensorEncoder::new();
     let set = |chassis: &mut SensorEncoder, k: u64| {

@@ -123,12 +123,12 @@ fn the_passive_law_commands_nothing() {
 #[test]
 fn anfsmc_adaptation_stays_bounded_under_any_input() {
     let vehicle = Vehicle::default();
-    let mut law = Anfsmc::new(&LawConfig::default().anfsmc, &vehicle, true);
+    let mut law = Anfsmc::printed(&LawConfig::default().anfsmc, &vehicle, true);
     for k in 0..200_000 {
         law.step(&pseudo_random_measurement(k), 0.002);
     }
     assert!(law.within_bounds());
-    let fixed_start = Anfsmc::new(&LawConfig::default().anfsmc, &vehicle, true);
+    let fixed_start = Anfsmc::printed(&LawConfig::default().anfsmc, &vehicle, true);
     let moved = law.networks()[0]
         .w
         .iter()
@@ -142,7 +142,7 @@ fn anfsmc_adaptation_stays_bounded_under_any_input() {
 #[test]
 fn anfsmc_fixed_never_adapts() {
     let vehicle = Vehicle::default();
-    let mut law = Anfsmc::new(&LawConfig::default().anfsmc, &vehicle, false);
+    let mut law = Anfsmc::printed(&LawConfig::default().anfsmc, &vehicle, false);
     let before = law.networks()[1].lambda.clone();
     for k in 0..1000 {
         law.step(&pseudo_random_measurement(k), 0.002);

@@ -127,7 +127,7 @@ fn run(law: LawName, seconds: f64, fault: Option<&str>) -> Run {
 #[test]
 fn on_a_training_road_the_estimated_rates_and_deflections_follow_the_car() {
     let passive = run(LawName::Passive, 20.0, None);
-    for law in [LawName::Passive, LawName::Lqr, LawName::AnfsmcFixed] {
+    for law in [LawName::Passive, LawName::Lqr, LawName::AnfsmcEqFixed] {
         let r = if law == LawName::Passive {
             &passive
         } else {
@@ -154,7 +154,7 @@ fn on_a_training_road_the_estimated_rates_and_deflections_follow_the_car() {
 
 #[test]
 fn no_sensor_is_flagged_in_two_minutes_of_a_training_road() {
-    let r = run(LawName::AnfsmcFixed, 120.0, None);
+    let r = run(LawName::AnfsmcEqFixed, 120.0, None);
     assert!(r.flags.is_empty(), "{:?}", r.flags);
 }
 
@@ -164,7 +164,7 @@ fn a_ride_height_reading_half_as_much_again_is_flagged_as_itself() {
     // sensor. (Faults of other kinds are not all isolated yet; see the README.)
     for corner in 0..4 {
         let name = sensor::NAMES[sensor::RIDE + corner];
-        let r = run(LawName::AnfsmcFixed, 4.0, Some(&format!("{name}:gain@3")));
+        let r = run(LawName::AnfsmcEqFixed, 4.0, Some(&format!("{name}:gain@3")));
         let first = r.flags.first().copied();
         assert!(
             first.is_some_and(|(t, s)| s == sensor::RIDE + corner && t - 3.0 <= 0.2),

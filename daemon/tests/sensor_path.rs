@@ -41,7 +41,7 @@ fn plant(measurements: Measurements, seconds: f64) -> PlantNode {
 
 fn core() -> ControllerCore {
     let vehicle = Vehicle::default();
-    let law = build(LawName::AnfsmcFixed, &LawConfig::default(), &vehicle, DT).unwrap();
+    let law = build(LawName::AnfsmcEqFixed, &LawConfig::default(), &vehicle, DT).unwrap();
     let observer = Observer::new(&ObserverConfig::default(), &vehicle, DT).unwrap();
     ControllerCore::new(law, CoreConfig::default()).with_observer(observer)
 }

@@ -67,7 +67,7 @@ pub fn table_markdown(road: &str, bench: &Bench, results: &[LawResult]) -> Strin
     let _ = writeln!(md, "# Table I: {road}\n");
     let _ = writeln!(
         md,
-        "Road `{road}` at {} m/s for {} s (seed {}), plant step {} ms, control rate {} Hz, lockstep over the in-process bus with real frames. Our car's parameters are not the paper's, so absolute values differ; the reductions against passive are the comparable figures. Paper figures are given for passive and ANFSMC (the paper's semi-active row is not reproduced here).\n",
+        "Road `{road}` at {} m/s for {} s (seed {}), plant step {} ms, control rate {} Hz, lockstep over the in-process bus with real frames. Our car's parameters are not the paper's, so absolute values differ; the reductions against passive are the comparable figures. Paper figures are given for passive and ANFSMC (the paper's semi-active row is not reproduced here). `anfsmc` is the paper's law as printed (eq. 19 alone), its gains worked out from the default car and tuned on no road; `anfsmc-eq` adds an equivalent control and its gains were searched on paper-bumps, so on paper-bumps its row is a training figure, not a result.\n",
         bench.drive.speed, bench.drive.duration, bench.drive.seed, 1e3 * bench.car.simulation.plant_step, bench.control_rate_hz
     );
     let Some(passive) = results.iter().find(|r| r.law == LawName::Passive) else {
@@ -148,15 +148,15 @@ pub fn table_markdown(road: &str, bench: &Bench, results: &[LawResult]) -> Strin
     md
 }
 
-/// One plant perturbation and how ANFSMC fared on it.
+/// One plant perturbation and how a law fared on it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RobustnessRow {
     /// What changed.
     pub perturbation: String,
     /// Passive RMS heave on the changed car, m.
     pub passive_rms_heave: f64,
-    /// ANFSMC RMS heave on the changed car, m.
-    pub anfsmc_rms_heave: f64,
+    /// The law's RMS heave on the changed car, m.
+    pub law_rms_heave: f64,
     /// RMS heave reduction, %.
     pub reduction: f64,
     /// That reduction as a share of the nominal car's, %.
@@ -193,35 +193,35 @@ pub fn perturbations() -> Vec<Perturbation> {
     out
 }
 
-/// Runs passive and ANFSMC on each perturbed plant, the controller tuned for nominal.
-pub fn robustness(bench: &Bench) -> Result<Vec<RobustnessRow>, RunError> {
+/// Runs passive and `law` on each perturbed plant, the law's gains those of the nominal car.
+pub fn robustness(bench: &Bench, law: LawName) -> Result<Vec<RobustnessRow>, RunError> {
     let mut rows: Vec<RobustnessRow> = Vec::new();
     for (name, perturb) in perturbations() {
         let mut b = bench.clone();
         perturb(&mut b.car);
         let passive = run(&b.spec(LawName::Passive), |_| {})?.metrics;
-        let anfsmc = run(&b.spec(LawName::Anfsmc), |_| {})?.metrics;
-        let reduction = reduction(anfsmc.heave.rms_disp, passive.heave.rms_disp);
+        let active = run(&b.spec(law), |_| {})?.metrics;
+        let reduction = reduction(active.heave.rms_disp, passive.heave.rms_disp);
         let nominal = rows.first().map_or(reduction, |r| r.reduction);
-        let finite = serde_json::to_value(anfsmc)
+        let finite = serde_json::to_value(active)
             .map(|v| v.to_string())
             .is_ok_and(|s| !s.contains("null"));
         rows.push(RobustnessRow {
             perturbation: name,
             passive_rms_heave: passive.heave.rms_disp,
-            anfsmc_rms_heave: anfsmc.heave.rms_disp,
+            law_rms_heave: active.heave.rms_disp,
             reduction,
             retained: 100.0 * reduction / nominal,
-            stable: finite && anfsmc.heave.peak_disp < 1.0,
+            stable: finite && active.heave.peak_disp < 1.0,
         });
     }
     Ok(rows)
 }
 
 /// `robustness.md`.
-pub fn robustness_markdown(road: &str, rows: &[RobustnessRow]) -> String {
+pub fn robustness_markdown(road: &str, law: LawName, rows: &[RobustnessRow]) -> String {
     let mut md = format!(
-        "# Robustness: ANFSMC tuned for the nominal car, on changed plants ({road})\n\n| plant | passive RMS heave (m) | ANFSMC RMS heave (m) | reduction (%) | of nominal reduction (%) | stable |\n|---|---|---|---|---|---|\n"
+        "# Robustness: {law} with the nominal car's gains, on changed plants ({road})\n\n| plant | passive RMS heave (m) | {law} RMS heave (m) | reduction (%) | of nominal reduction (%) | stable |\n|---|---|---|---|---|---|\n"
     );
     for r in rows {
         let _ = writeln!(
@@ -229,7 +229,7 @@ pub fn robustness_markdown(road: &str, rows: &[RobustnessRow]) -> String {
             "| {} | {:.5} | {:.5} | {:.1} | {:.1} | {} |",
             r.perturbation,
             r.passive_rms_heave,
-            r.anfsmc_rms_heave,
+            r.law_rms_heave,
             r.reduction,
             r.retained,
             if r.stable { "yes" } else { "no" }

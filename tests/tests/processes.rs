@@ -33,7 +33,7 @@ fn out_dir(name: &str) -> PathBuf {
 fn spec(name: &str, lockstep: bool, duration: Option<f64>) -> HilRun {
     HilRun {
         measurements: "state".into(),
-        controller: "anfsmc".into(),
+        controller: "anfsmc-eq".into(),
         road: "paper-bumps".into(),
         speed: 20.0,
         seed: 1,
@@ -51,7 +51,7 @@ fn spec(name: &str, lockstep: bool, duration: Option<f64>) -> HilRun {
 fn in_process(duration: Option<f64>) -> serde_json::Value {
     let bench = Bench::new(RoadSpec::PaperBumps, 20.0, 1, duration).unwrap();
     serde_json::to_value(
-        hil::lockstep::run(&bench.spec(LawName::Anfsmc), |_| {})
+        hil::lockstep::run(&bench.spec(LawName::AnfsmcEq), |_| {})
             .unwrap()
             .metrics,
     )
@@ -104,7 +104,7 @@ fn lockstep_on_the_sensor_path_between_processes_matches_the_in_process_loop_byt
     let mut bench = Bench::new(RoadSpec::PaperBumps, 20.0, 1, Some(6.0)).unwrap();
     bench.measurements = suspd::config::Measurements::Sensor;
     let reference = serde_json::to_value(
-        hil::lockstep::run(&bench.spec(LawName::Anfsmc), |_| {})
+        hil::lockstep::run(&bench.spec(LawName::AnfsmcEq), |_| {})
             .unwrap()
             .metrics,
     )

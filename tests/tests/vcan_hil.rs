@@ -26,7 +26,7 @@ fn spec(name: &str, lockstep: bool, duration: f64) -> HilRun {
     let _ = std::fs::remove_dir_all(&out);
     HilRun {
         measurements: "state".into(),
-        controller: "anfsmc".into(),
+        controller: "anfsmc-eq".into(),
         road: "paper-bumps".into(),
         speed: 20.0,
         seed: 1,
@@ -44,7 +44,7 @@ fn spec(name: &str, lockstep: bool, duration: f64) -> HilRun {
 fn in_process(duration: f64) -> serde_json::Value {
     let bench = Bench::new(RoadSpec::PaperBumps, 20.0, 1, Some(duration)).unwrap();
     serde_json::to_value(
-        hil::lockstep::run(&bench.spec(LawName::Anfsmc), |_| {})
+        hil::lockstep::run(&bench.spec(LawName::AnfsmcEq), |_| {})
             .unwrap()
             .metrics,
     )

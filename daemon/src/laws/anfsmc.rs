@@ -1,8 +1,9 @@
-//! ANFSMC, the paper's law (section IV): adaptive neuro-fuzzy sliding mode control.
+//! ANFSMC, adaptive neuro-fuzzy sliding mode control (paper section IV), in two forms.
 //!
-//! Per channel (heave, pitch, roll, seat) the force is u = u_eq + M k u_net, with the
-//! equivalent control u_eq of [`super::smc::equivalent_control`] and a neuro-fuzzy network
-//! standing in for the switching term:
+//! Per channel (heave, pitch, roll, seat) the paper's law, `anfsmc`, is the network's output
+//! alone (eq. 19): force = M k u_net, M the channel's inertia. `anfsmc-eq`, this project's
+//! extension, adds the equivalent control u_eq of [`super::smc::equivalent_control`] under
+//! it: force = u_eq + M k u_net. The network:
 //!
 //! - inputs x₁ = e/e_scale and x₂ = ė/ė_scale (e = y − y_ref, y_ref = 0);
 //! - Gaussian sets μᵢⱼ(xᵢ) = exp(−(xᵢ − gᵢⱼ)²/(2σᵢⱼ²)), `sets` per input;
@@ -27,7 +28,7 @@
 
 use super::allocation::Allocator;
 use super::channels::{errors, SEAT};
-use super::config::AnfsmcConfig;
+use super::config::{AnfsmcConfig, EquivalentControl};
 use super::smc::equivalent_control;
 use super::{ControlLaw, LawName};
 use crate::measurement::{Command, CornerMode, Measurement};
@@ -244,10 +245,20 @@ impl Network {
     }
 }
 
+/// Which ANFSMC.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Form {
+    /// The paper's law as printed: the network alone.
+    Printed,
+    /// The network on top of an equivalent control (`anfsmc-eq`).
+    OnEquivalentControl(EquivalentControl),
+}
+
 /// The ANFSMC law.
 #[derive(Debug, Clone)]
 pub struct Anfsmc {
     config: AnfsmcConfig,
+    form: Form,
     adapt: bool,
     networks: [Network; 4],
     allocator: Allocator,
@@ -256,10 +267,11 @@ pub struct Anfsmc {
 
 impl Anfsmc {
     /// For a vehicle; `adapt` false freezes the network at its initial parameters.
-    pub fn new(config: &AnfsmcConfig, vehicle: &Vehicle, adapt: bool) -> Self {
+    pub fn new(config: &AnfsmcConfig, form: Form, vehicle: &Vehicle, adapt: bool) -> Self {
         let networks = std::array::from_fn(|ch| Network::new(config, ch));
         Anfsmc {
             config: config.clone(),
+            form,
             adapt,
             networks,
             allocator: Allocator::new(vehicle),
@@ -267,9 +279,41 @@ impl Anfsmc {
         }
     }
 
+    /// The paper's law.
+    pub fn printed(config: &AnfsmcConfig, vehicle: &Vehicle, adapt: bool) -> Self {
+        Self::new(config, Form::Printed, vehicle, adapt)
+    }
+
+    /// The generalised force of each channel (heave N, pitch and roll N m, seat N) for this
+    /// cycle, before allocation and limits; adapts the networks after their output.
+    pub fn channel_forces(&mut self, m: &Measurement, dt: f64) -> [f64; 4] {
+        let c = &self.config;
+        let base = match &self.form {
+            Form::Printed => [0.0; 4],
+            Form::OnEquivalentControl(equivalent) => {
+                equivalent_control(equivalent, &self.vehicle, m, &c.lambda)
+            }
+        };
+        let inertia = self.vehicle.channel_inertia();
+        let e = errors(m);
+        std::array::from_fn(|ch| {
+            let x = [e[ch].0 / c.error_scale[ch], e[ch].1 / c.rate_scale[ch]];
+            let u_net = self.networks[ch].output(x, e[ch].0, e[ch].1);
+            if self.adapt {
+                self.networks[ch].adapt(c, ch, x, e[ch].0, dt);
+            }
+            base[ch] + inertia[ch] * c.k[ch] * u_net
+        })
+    }
+
     /// The channel networks: heave, pitch, roll, seat.
     pub fn networks(&self) -> &[Network; 4] {
         &self.networks
+    }
+
+    /// The channel networks, to set their parameters (a saved adaptation, a test's).
+    pub fn networks_mut(&mut self) -> &mut [Network; 4] {
+        &mut self.networks
     }
 
     /// Whether every adapted parameter is finite and within its bounds.
@@ -298,27 +342,16 @@ impl Anfsmc {
 
 impl ControlLaw for Anfsmc {
     fn name(&self) -> LawName {
-        if self.adapt {
-            LawName::Anfsmc
-        } else {
-            LawName::AnfsmcFixed
+        match (&self.form, self.adapt) {
+            (Form::Printed, true) => LawName::Anfsmc,
+            (Form::Printed, false) => LawName::AnfsmcFixed,
+            (Form::OnEquivalentControl(_), true) => LawName::AnfsmcEq,
+            (Form::OnEquivalentControl(_), false) => LawName::AnfsmcEqFixed,
         }
     }
 
     fn step(&mut self, m: &Measurement, dt: f64) -> Command {
-        let c = &self.config;
-        let u_eq = equivalent_control(&c.equivalent, &self.vehicle, m, &c.lambda);
-        let inertia = self.vehicle.channel_inertia();
-        let e = errors(m);
-        let mut force = [0.0; 4];
-        for ch in 0..4 {
-            let x = [e[ch].0 / c.error_scale[ch], e[ch].1 / c.rate_scale[ch]];
-            let u_net = self.networks[ch].output(x, e[ch].0, e[ch].1);
-            if self.adapt {
-                self.networks[ch].adapt(c, ch, x, e[ch].0, dt);
-            }
-            force[ch] = u_eq[ch] + inertia[ch] * c.k[ch] * u_net;
-        }
+        let force = self.channel_forces(m, dt);
         Command {
             mode: CornerMode::Force,
             corners: self.allocator.corners([force[0], force[1], force[2]]),

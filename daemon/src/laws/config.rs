@@ -17,8 +17,10 @@ pub struct LawConfig {
     pub smc: SmcConfig,
     /// LQR.
     pub lqr: LqrConfig,
-    /// ANFSMC.
+    /// ANFSMC, the paper's law as printed.
     pub anfsmc: AnfsmcConfig,
+    /// ANFSMC-EQ: the same network on top of an equivalent control.
+    pub anfsmc_eq: AnfsmcEqConfig,
 }
 
 /// Semi-active skyhook.
@@ -175,14 +177,12 @@ impl Default for LqrConfig {
     }
 }
 
-/// ANFSMC: per channel, inputs e and ė with Gaussian sets, product firing strengths, rule
-/// consequents w_l k tanh((ė + λ_l e + c_l)/ψ_l), weighted-average defuzzification, online
-/// gradient descent on J = ½e² with ∂y/∂u ≈ r.
+/// ANFSMC's network: per channel, inputs e and ė with Gaussian sets, product firing
+/// strengths, rule consequents w_l k tanh((ė + λ_l e + c_l)/ψ_l), weighted-average
+/// defuzzification, online gradient descent on J = ½e² with ∂y/∂u ≈ r.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct AnfsmcConfig {
-    /// Equivalent control.
-    pub equivalent: EquivalentControl,
     /// Gaussian sets per input (rules = sets²).
     pub sets: usize,
     /// Scale of e per channel (m, rad): the outer set centres sit at ±1 scale.
@@ -191,7 +191,9 @@ pub struct AnfsmcConfig {
     pub rate_scale: [f64; 4],
     /// Initial width of every set, in scale units.
     pub sigma: f64,
-    /// Output gain k per channel, as an acceleration (m/s², rad/s²).
+    /// Output gain k per channel, per unit of the channel's inertia (m/s², rad/s²): the
+    /// paper's k is this times the body mass, pitch or roll inertia or seat mass, so one
+    /// gain set fits cars of other masses.
     pub k: [f64; 4],
     /// Initial λ of every rule per channel, 1/s.
     pub lambda: [f64; 4],
@@ -211,6 +213,16 @@ pub struct AnfsmcConfig {
     pub leakage: f64,
     /// Adapted parameters stay within these bounds.
     pub bounds: AnfsmcBounds,
+}
+
+/// ANFSMC-EQ, this project's extension of the paper's law: u = u_eq + M k u_net.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AnfsmcEqConfig {
+    /// Equivalent control under the network.
+    pub equivalent: EquivalentControl,
+    /// The network on top.
+    pub network: AnfsmcConfig,
 }
 
 /// Gradient step sizes per parameter group.
@@ -279,28 +291,59 @@ impl Default for AnfsmcBounds {
 
 impl Default for AnfsmcConfig {
     fn default() -> Self {
-        // Found by a random search on paper-bumps, adaptation on, scored on the worst margin
-        // to the paper's reductions and on the heave reduction kept on the six perturbed
-        // plants of the robustness table, travel kept below 0.147 m; frozen for every other
-        // road.
+        // Not tuned on any road: every value follows from the default car. k puts the
+        // network's full output (w = 1) at the channel's actuator reach (four corners at
+        // 4 kN; the seat's 1 kN) over its inertia; λ is the channel's undamped natural
+        // frequency on its springs (heave 7.6, pitch 7.7, roll 8.5, seat 12.9 rad/s); e is
+        // scaled to a 2 cm (10 mrad) excursion, ė to λ times that, and ψ to the same rate.
+        // Learning rates, leakage and bounds are the network's generic defaults.
+        let lambda = [7.6, 7.7, 8.5, 12.9];
+        let error_scale = [0.02, 0.01, 0.01, 0.02];
+        let rate_scale = std::array::from_fn(|ch| lambda[ch] * error_scale[ch]);
         AnfsmcConfig {
-            equivalent: EquivalentControl {
-                spring_cancel: [0.3714, 0.4586, 0.6218, 0.3847],
-                damper_cancel: [0.6637, 0.8427, 0.9086, 0.7664],
-            },
             sets: 3,
-            error_scale: [0.04856, 0.008063, 0.05063, 0.02126],
-            rate_scale: [0.2901, 0.4653, 0.7423, 0.1892],
+            error_scale,
+            rate_scale,
             sigma: 0.6,
-            k: [11.69, 4.972, 1.963, 1.216],
-            lambda: [1.0, 4.108, 2.567, 1.299],
-            psi: [0.3321, 0.4305, 0.5193, 0.1077],
-            outer_error_lambda: 2.658,
-            outer_rate_weight: 0.5843,
+            k: [14.5, 11.3, 21.8, 11.1],
+            lambda,
+            psi: rate_scale,
+            outer_error_lambda: 1.0,
+            outer_rate_weight: 1.0,
             rates: LearningRates::default(),
             r: 1.0,
             leakage: 0.05,
             bounds: AnfsmcBounds::default(),
+        }
+    }
+}
+
+impl Default for AnfsmcEqConfig {
+    fn default() -> Self {
+        // Found by a random search on paper-bumps, adaptation on, scored on the worst margin
+        // to the paper's reductions and on the heave reduction kept on the six perturbed
+        // plants of the robustness table, travel kept below 0.147 m: a paper-bumps figure
+        // of this law is a training figure.
+        AnfsmcEqConfig {
+            equivalent: EquivalentControl {
+                spring_cancel: [0.3714, 0.4586, 0.6218, 0.3847],
+                damper_cancel: [0.6637, 0.8427, 0.9086, 0.7664],
+            },
+            network: AnfsmcConfig {
+                sets: 3,
+                error_scale: [0.04856, 0.008063, 0.05063, 0.02126],
+                rate_scale: [0.2901, 0.4653, 0.7423, 0.1892],
+                sigma: 0.6,
+                k: [11.69, 4.972, 1.963, 1.216],
+                lambda: [1.0, 4.108, 2.567, 1.299],
+                psi: [0.3321, 0.4305, 0.5193, 0.1077],
+                outer_error_lambda: 2.658,
+                outer_rate_weight: 0.5843,
+                rates: LearningRates::default(),
+                r: 1.0,
+                leakage: 0.05,
+                bounds: AnfsmcBounds::default(),
+            },
         }
     }
 }

@@ -79,13 +79,18 @@ pub fn build(
             vehicle,
             dt,
         )),
-        LawName::Anfsmc => Box::new(Limited::new(
-            anfsmc::Anfsmc::new(&config.anfsmc, vehicle, true),
+        LawName::Anfsmc | LawName::AnfsmcFixed => Box::new(Limited::new(
+            anfsmc::Anfsmc::printed(&config.anfsmc, vehicle, name == LawName::Anfsmc),
             vehicle,
             dt,
         )),
-        LawName::AnfsmcFixed => Box::new(Limited::new(
-            anfsmc::Anfsmc::new(&config.anfsmc, vehicle, false),
+        LawName::AnfsmcEq | LawName::AnfsmcEqFixed => Box::new(Limited::new(
+            anfsmc::Anfsmc::new(
+                &config.anfsmc_eq.network,
+                anfsmc::Form::OnEquivalentControl(config.anfsmc_eq.equivalent.clone()),
+                vehicle,
+                name == LawName::AnfsmcEq,
+            ),
             vehicle,
             dt,
         )),

@@ -65,8 +65,9 @@ struct LatencyArgs {
 
 #[derive(clap::Args, Debug)]
 struct RunArgs {
-    /// Control law.
-    #[arg(long, default_value = "anfsmc")]
+    /// Control law (default anfsmc-eq: the paper's law, anfsmc, runs on gains worked out from
+    /// the car, tuned on no road)
+    #[arg(long, default_value = "anfsmc-eq")]
     controller: LawName,
     #[command(flatten)]
     drive: DriveArgs,
@@ -140,7 +141,7 @@ fn plots(dir: &Path, results: &[LawResult]) -> Result<()> {
         .filter(|r| {
             matches!(
                 r.law,
-                LawName::Passive | LawName::SemiActive | LawName::Anfsmc
+                LawName::Passive | LawName::SemiActive | LawName::Anfsmc | LawName::AnfsmcEq
             )
         })
         .collect();
@@ -161,7 +162,7 @@ fn plots(dir: &Path, results: &[LawResult]) -> Result<()> {
             })
             .collect();
         let svg = line_plot(
-            &format!("{name}: passive, semi-active and ANFSMC"),
+            &format!("{name}: passive, semi-active, ANFSMC and ANFSMC-EQ"),
             "time (s)",
             axis,
             &series,
@@ -219,11 +220,13 @@ fn compare(args: &CompareArgs) -> Result<()> {
     progress.finish();
     if with_robustness {
         eprintln!("robustness on changed cars");
-        let rows = robustness(&bench)?;
-        write(
-            &out.join("robustness.md"),
-            &robustness_markdown(&name, &rows),
-        )?;
+        let mut md = String::new();
+        for law in [LawName::Anfsmc, LawName::AnfsmcEq] {
+            let rows = robustness(&bench, law)?;
+            md += &robustness_markdown(&name, law, &rows);
+            md += "\n";
+        }
+        write(&out.join("robustness.md"), &md)?;
     }
     println!(
         "wrote {}/table1.md, table1.json, seat/heave/pitch/roll.svg{}",

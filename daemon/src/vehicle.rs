@@ -139,6 +139,19 @@ impl Vehicle {
         ]
     }
 
+    /// Force reach of each channel: what the four (or the seat's one) saturated actuators
+    /// can do on heave (N), pitch and roll (N m) and the seat (N).
+    pub fn channel_reach(&self) -> [f64; 4] {
+        let xy = self.corner_xy();
+        let c = self.corner_force_limit;
+        [
+            4.0 * c,
+            2.0 * c * (xy[0].0 - xy[2].0),
+            2.0 * c * (xy[0].1 - xy[1].1),
+            self.seat_force_limit,
+        ]
+    }
+
     /// Checks that the model is usable; names the first bad key.
     pub fn validate(&self) -> Result<(), (&'static str, f64)> {
         let positive = [

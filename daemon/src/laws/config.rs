@@ -297,6 +297,8 @@ impl Default for AnfsmcConfig {
         // frequency on its springs (heave 7.6, pitch 7.7, roll 8.5, seat 12.9 rad/s); e is
         // scaled to a 2 cm (10 mrad) excursion, ė to λ times that, and ψ to the same rate.
         // Learning rates, leakage and bounds are the network's generic defaults.
+        let car = crate::vehicle::Vehicle::default();
+        let (reach, inertia) = (car.channel_reach(), car.channel_inertia());
         let lambda = [7.6, 7.7, 8.5, 12.9];
         let error_scale = [0.02, 0.01, 0.01, 0.02];
         let rate_scale = std::array::from_fn(|ch| lambda[ch] * error_scale[ch]);
@@ -305,7 +307,7 @@ impl Default for AnfsmcConfig {
             error_scale,
             rate_scale,
             sigma: 0.6,
-            k: [14.5, 11.3, 21.8, 11.1],
+            k: std::array::from_fn(|ch| reach[ch] / inertia[ch]),
             lambda,
             psi: rate_scale,
             outer_error_lambda: 1.0,

@@ -19,15 +19,7 @@ pub struct Pid {
 impl Pid {
     /// For a vehicle.
     pub fn new(config: &PidConfig, vehicle: &Vehicle) -> Self {
-        let xy = vehicle.corner_xy();
-        let c = vehicle.corner_force_limit;
-        // Force reach per channel: what four (or one) saturated actuators can do.
-        let reach = [
-            4.0 * c,
-            2.0 * c * (xy[0].0 - xy[2].0),
-            2.0 * c * (xy[0].1 - xy[1].1),
-            vehicle.seat_force_limit,
-        ];
+        let reach = vehicle.channel_reach();
         let integral_limit = std::array::from_fn(|ch| config.integral_limit * reach[ch]);
         Pid {
             config: config.clone(),

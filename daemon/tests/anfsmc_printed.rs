@@ -100,7 +100,8 @@ fn anfsmc_is_equation_19_for_random_inputs_and_parameters() {
         let config = random_config(&mut r);
         let adapt = case % 2 == 0;
         let mut law = Anfsmc::printed(&config, &vehicle, adapt);
-        for net in law.networks_mut() {
+        let mut networks = law.networks();
+        for net in &mut networks {
             for input in 0..2 {
                 for j in 0..config.sets {
                     net.g[input][j] = r.between(-1.5, 1.5);
@@ -114,6 +115,8 @@ fn anfsmc_is_equation_19_for_random_inputs_and_parameters() {
                 net.psi[l] = r.between(0.02, 1.0);
             }
         }
+        law.set_networks(&networks).expect("the law's own shape");
+        let networks = law.networks();
         let m = measurement(&mut r);
         let errors = [
             (m.heave, m.heave_rate),
@@ -126,7 +129,7 @@ fn anfsmc_is_equation_19_for_random_inputs_and_parameters() {
                 let (e, e_rate) = errors[ch];
                 let x = [e / config.error_scale[ch], e_rate / config.rate_scale[ch]];
                 eq19(
-                    &law.networks()[ch],
+                    &networks[ch],
                     config.sets,
                     config.k[ch],
                     inertia[ch],

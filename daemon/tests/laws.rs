@@ -140,6 +140,47 @@ fn anfsmc_adaptation_stays_bounded_under_any_input() {
 }
 
 #[test]
+fn anfsmc_channels_adapt_each_on_its_own_error() {
+    // The four networks run side by side in SIMD lanes: a heave error that differs must move
+    // the heave network alone, to the last bit of the others.
+    let vehicle = Vehicle::default();
+    let config = LawConfig::default().anfsmc;
+    let mut law = Anfsmc::printed(&config, &vehicle, true);
+    let mut other = Anfsmc::printed(&config, &vehicle, true);
+    for k in 0..5000 {
+        let m = pseudo_random_measurement(k);
+        let mut heave_moved = m;
+        heave_moved.heave = -m.heave + 0.01;
+        heave_moved.heave_rate = 0.5 * m.heave_rate;
+        let (a, b) = (
+            law.channel_forces(&m, 0.002),
+            other.channel_forces(&heave_moved, 0.002),
+        );
+        assert_eq!(a[1..], b[1..], "step {k}");
+    }
+    let (a, b) = (law.networks(), other.networks());
+    assert_ne!(a[0], b[0], "the heave networks saw different errors");
+    assert_eq!(a[1..], b[1..]);
+}
+
+#[test]
+fn anfsmc_networks_of_another_shape_are_refused() {
+    let vehicle = Vehicle::default();
+    let mut law = Anfsmc::printed(&LawConfig::default().anfsmc, &vehicle, true);
+    let before = law.networks();
+    let mut wrong = before.clone();
+    wrong[2].w.pop();
+    let e = law.set_networks(&wrong).unwrap_err();
+    assert_eq!((e.channel, e.sets, e.rules), (2, 3, 9));
+    assert!(e.to_string().contains("9 rules"), "{e}");
+    assert_eq!(law.networks(), before, "nothing was set");
+    let mut moved = before.clone();
+    moved[3].c[4] = 0.01;
+    law.set_networks(&moved).unwrap();
+    assert_eq!(law.networks(), moved);
+}
+
+#[test]
 fn anfsmc_fixed_never_adapts() {
     let vehicle = Vehicle::default();
     let mut law = Anfsmc::printed(&LawConfig::default().anfsmc, &vehicle, false);

@@ -12,7 +12,8 @@
 //! - weighted average u_net = −Σ αₗqₗ / Σ αₗ (eq. 19), so u_net ∈ [−max w, max w].
 //!
 //! Adaptation: gradient descent on J = ½x₁², taking ∂y/∂u ≈ r (eqs. 27-32), so for every
-//! parameter θ: θ̇ = −η_θ · x₁ · r · ∂u_net/∂θ − ν (θ − θ₀), then projection onto bounds. The
+//! parameter θ: θ̇ = −η_θ · x₁ · r · ∂u_net/∂θ − ν (θ − θ₀), then projection onto bounds (ν is
+//! `offset_leakage` for c, faster than `leakage` for the rest: see its documentation). The
 //! printed derivatives (eqs. 33-38) contain slips; these are derived from the network above,
 //! with ᾱₗ = αₗ/S, S = Σαₗ and Q = Σ ᾱₗqₗ (so u_net = −Q):
 //!
@@ -243,6 +244,7 @@ impl Networks {
             splat(dt * rates.psi) * grad,
         );
         let pull = leak * dt;
+        let pull_c = firing.select(splat(config.offset_leakage * dt), zero);
         let (w_lo, w_hi) = (splat(bounds.w.0), splat(bounds.w.1));
         let (lambda_lo, lambda_hi) = (lambda0 * bounds.lambda.0, lambda0 * bounds.lambda.1);
         let (psi_lo, psi_hi) = (psi0 * bounds.psi.0, psi0 * bounds.psi.1);
@@ -267,7 +269,7 @@ impl Networks {
                 lambda_lo,
                 lambda_hi,
             );
-            self.c[l] = clamp(c + step_c * common - pull * c, -c_max, c_max);
+            self.c[l] = clamp(c + step_c * common - pull_c * c, -c_max, c_max);
             self.psi[l] = clamp(
                 psi - step_psi * common * s * inv_psi - pull * (psi - init.psi[l]),
                 psi_lo,

@@ -209,8 +209,12 @@ pub struct AnfsmcConfig {
     pub rates: LearningRates,
     /// ∂y/∂u ≈ r, the plant's input sensitivity sign and size (per unit of normalised force).
     pub r: f64,
-    /// Leakage pulling every parameter back to its initial value, 1/s.
+    /// Leakage pulling every parameter but c back to its initial value, 1/s.
     pub leakage: f64,
+    /// Leakage pulling the surface offsets c back to 0, 1/s. With the car at rest (e = ė = 0)
+    /// c is the only parameter that makes a force (sₗ = cₗ there) and the gradient is zero, so
+    /// this is how fast a law that wound up against a car that stopped responding lets go.
+    pub offset_leakage: f64,
     /// Adapted parameters stay within these bounds.
     pub bounds: AnfsmcBounds,
 }
@@ -315,6 +319,7 @@ impl Default for AnfsmcConfig {
             rates: LearningRates::default(),
             r: 1.0,
             leakage: 0.05,
+            offset_leakage: 2.0,
             bounds: AnfsmcBounds::default(),
         }
     }
@@ -344,6 +349,7 @@ impl Default for AnfsmcEqConfig {
                 rates: LearningRates::default(),
                 r: 1.0,
                 leakage: 0.05,
+                offset_leakage: 2.0,
                 bounds: AnfsmcBounds::default(),
             },
         }

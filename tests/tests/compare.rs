@@ -75,6 +75,39 @@ fn paper_bumps_table_is_deterministic_ordered_and_complete() {
             assert!(m[key].is_number(), "{law} {key}");
         }
     }
+    // Table I's "woc" rows: every law again with the seat actuator off; passive has no seat
+    // controller to remove, and an active law's seat moves more without it.
+    let woc = &table["seat_without_controller"];
+    for law in LawName::ALL {
+        assert!(woc[law.as_str()]["rms_acc"].is_number(), "{law} woc");
+    }
+    assert_eq!(woc["passive"], c["passive"]["seat"]);
+    for law in ["anfsmc", "anfsmc-eq", "lqr"] {
+        let (with, without) = (
+            c[law]["seat"]["rms_acc"].as_f64().unwrap(),
+            woc[law]["rms_acc"].as_f64().unwrap(),
+        );
+        eprintln!("{law} seat RMS acc: with its controller {with:.4}, without {without:.4}");
+        assert!(without > with, "{law}: the seat actuator was not off");
+    }
+    // The paper's figures verbatim, not recomputed: its printed PI of roll semi-active is not
+    // ½·RMS_acc² (0.2496).
+    let paper = &table["paper"];
+    assert_eq!(paper["table_i"]["roll"]["semi-active"]["pi"], 0.4993);
+    assert_eq!(
+        paper["seat_without_controller"]["anfsmc"]["rms_acc"],
+        0.6317
+    );
+    assert_eq!(paper["peaks"]["heave"]["anfsmc"], 0.019);
+    let md = std::fs::read_to_string(a.join("table1.md")).unwrap();
+    for text in [
+        "## seat (woc)",
+        "| paper semi-active |",
+        "tyre load vs passive (%)",
+        "0.4993",
+    ] {
+        assert!(md.contains(text), "table1.md lacks {text:?}");
+    }
     // The paper's ordering, ANFSMC before semi-active before passive, holds for anfsmc-eq
     // (gains searched on this road). The paper's law on its untuned gains is printed: it
     // does not hold it in heave acceleration.

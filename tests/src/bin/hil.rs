@@ -7,7 +7,8 @@ use std::process::ExitCode;
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use hil::compare::{
-    robustness, robustness_markdown, run_all, table_json, table_markdown, Bench, LawResult,
+    robustness, robustness_markdown, run_all, run_without_seat_controller, table_json,
+    table_markdown, Bench, LawResult,
 };
 use hil::latency::LatencySpec;
 use hil::load::{CpuHog, Load};
@@ -204,17 +205,25 @@ fn compare(args: &CompareArgs) -> Result<()> {
         .filter(|l| controllers.is_empty() || *l == LawName::Passive || controllers.contains(l))
         .collect();
     chosen.dedup();
-    let total = chosen.len() as f64;
+    // Each law once as it is and once with the seat actuator off (Table I's "woc").
+    let total = 2.0 * chosen.len() as f64;
     let mut progress = Progress::on_stderr();
     let results = run_all(&bench, &chosen, |law, done, f| {
         progress.update(law.as_str(), (done as f64 + f) / total)
     })?;
+    let offset = chosen.len() as f64;
+    let woc = run_without_seat_controller(&bench, &results, |law, done, f| {
+        progress.update(
+            &format!("{law}, seat actuator off"),
+            (offset + done as f64 + f) / total,
+        )
+    })?;
     let name = road.to_string();
     write(
         &out.join("table1.md"),
-        &table_markdown(&name, &bench, &results),
+        &table_markdown(&name, &bench, &results, &woc),
     )?;
-    let json = serde_json::to_string_pretty(&table_json(&name, &results))?;
+    let json = serde_json::to_string_pretty(&table_json(&name, &results, &woc))?;
     write(&out.join("table1.json"), &(json + "\n"))?;
     plots(out, &results)?;
     progress.finish();

@@ -115,11 +115,10 @@ pub fn table_json(
     let by_law = |rows: &[paper::PaperRow; 3]| {
         let mut m = serde_json::Map::new();
         for (law, row) in PaperLaw::ALL.iter().zip(rows) {
-            let key = serde_json::to_value(law)
-                .ok()
-                .and_then(|v| v.as_str().map(str::to_string))
-                .unwrap_or_default();
-            m.insert(key, serde_json::to_value(row).unwrap_or_default());
+            m.insert(
+                law.key().to_string(),
+                serde_json::to_value(row).unwrap_or_default(),
+            );
         }
         serde_json::Value::Object(m)
     };

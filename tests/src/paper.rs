@@ -17,8 +17,7 @@ pub struct PaperRow {
 }
 
 /// The laws of Table I.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum PaperLaw {
     /// No active force.
     Passive,
@@ -31,6 +30,15 @@ pub enum PaperLaw {
 impl PaperLaw {
     /// In table order.
     pub const ALL: [PaperLaw; 3] = [PaperLaw::Passive, PaperLaw::SemiActive, PaperLaw::Anfsmc];
+
+    /// Its key in `table1.json`: our name of the law it is compared with.
+    pub fn key(self) -> &'static str {
+        match self {
+            PaperLaw::Passive => "passive",
+            PaperLaw::SemiActive => "semi-active",
+            PaperLaw::Anfsmc => "anfsmc",
+        }
+    }
 
     /// The name Table I prints.
     pub fn printed(self) -> &'static str {

@@ -128,23 +128,30 @@ fn an_unpaced_flood_loses_frames_and_the_sequence_numbers_count_them() {
         missing > 0,
         "a 4 KiB buffer left asleep for 300 ms must overflow"
     );
-    // One frame per packet: every frame that left the sender and did not arrive is a gap
-    // in seq_no, counted modulo 256 per gap (an 8-bit sequence number cannot see whole
-    // wraps). Frames the sender's kernel refused never took a sequence number.
-    let lost_in_transit = missing - refused.min(missing);
+    // One frame per packet, so frame i went out with seq_no i mod 256 (a blocking loopback
+    // socket makes the sender wait rather than refuse). An 8-bit seq_no reads a burst of n
+    // lost packets as n mod 256 below 128 and as a late packet at or above (it cannot tell
+    // 200 lost from 56 behind); the count must be exactly that reading of the bursts the
+    // receiver saw by frame index.
+    assert_eq!(refused, 0, "the loopback sender refused frames");
     assert_eq!(got["received"].as_u64().unwrap() + missing, total);
-    assert!(
-        lost <= lost_in_transit,
-        "lost {lost} > missing {lost_in_transit}"
-    );
+    assert!(lost <= missing, "lost {lost} > missing {missing}");
+    let (mut read_as_lost, mut read_as_late, mut behind) = (0u64, 0u64, 0u64);
+    for gap in got["index_gaps"].as_array().unwrap() {
+        let gap = gap.as_u64().unwrap();
+        let seen = (behind + gap) % 256;
+        if seen >= 128 {
+            read_as_late += 1;
+            behind += gap + 1;
+        } else {
+            read_as_lost += seen;
+            behind = 0;
+        }
+    }
+    eprintln!("an 8-bit seq_no reads {read_as_lost} lost and {read_as_late} late");
     assert_eq!(
-        lost % 256,
-        lost_in_transit % 256,
-        "seq_no gaps must add up to the frames lost"
-    );
-    assert!(
-        lost > 0 || lost_in_transit % 256 == 0,
-        "loss went unnoticed"
+        lost, read_as_lost,
+        "seq_no gaps must add up to the bursts lost, as 8 bits read them"
     );
     assert_eq!(got["out_of_order"], 0);
     assert_eq!(got["malformed"], 0);

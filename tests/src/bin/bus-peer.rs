@@ -132,6 +132,8 @@ fn recv(
     let mut out_of_order = 0u64;
     let mut malformed = 0u64;
     let mut missing = 0u64;
+    // Frames skipped before each in-order frame after the first: what a seq_no reader sees.
+    let mut index_gaps: Vec<u32> = Vec::new();
     while received < u64::from(count) {
         let Some(r) = transport.recv_timeout(idle)? else {
             break;
@@ -140,6 +142,9 @@ fn recv(
         match numbered::index_of(frame) {
             Some(i) if i >= next_expected => {
                 missing += u64::from(i - next_expected);
+                if received > 0 {
+                    index_gaps.push(i - next_expected);
+                }
                 next_expected = i + 1;
             }
             Some(_) => out_of_order += 1,
@@ -155,6 +160,7 @@ fn recv(
         "malformed": malformed,
         "packets_lost": stats.packets_lost,
         "last_index": next_expected.checked_sub(1),
+        "index_gaps": index_gaps,
     })
     .to_string())
 }

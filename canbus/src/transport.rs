@@ -91,6 +91,16 @@ pub trait Transport: Send {
         Ok(())
     }
 
+    /// Writes frames that belong together (a cycle's set, a command pair) at once, with
+    /// anything held before them: on UDP in as few packets as they fit, so the peer wakes
+    /// once for them; elsewhere one write a frame.
+    fn send_together(&mut self, frames: &[CanFrame]) -> Result<(), BusError> {
+        for f in frames {
+            self.send(f)?;
+        }
+        self.flush()
+    }
+
     /// Waits up to `timeout` for the next frame or fault.
     fn recv_timeout(&mut self, timeout: Duration) -> Result<Option<Received>, BusError>;
 

@@ -3,6 +3,7 @@
 //!
 //! Frames are sent one per packet by default; with `batch_frames > 1` they are held until
 //! the batch is full, a packet would exceed 1472 bytes, or [`Transport::flush`] is called.
+//! [`Transport::send_together`] packs its frames into as few packets as they fit.
 //! Lost packets are detected from gaps in the sequence number and counted.
 
 use std::collections::VecDeque;
@@ -270,6 +271,17 @@ impl Transport for UdpTransport {
     }
 
     fn flush(&mut self) -> Result<(), BusError> {
+        self.send_packet()
+    }
+
+    fn send_together(&mut self, frames: &[CanFrame]) -> Result<(), BusError> {
+        for f in frames {
+            if self.tx_packet.len() + MAX_CLASSIC_FRAME > MAX_PACKET {
+                self.send_packet()?;
+            }
+            cannelloni::push_frame(&mut self.tx_packet, &WireFrame::Classic(*f));
+            self.tx_count += 1;
+        }
         self.send_packet()
     }
 

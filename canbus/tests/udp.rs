@@ -80,6 +80,40 @@ fn batching_holds_frames_until_full_or_flushed() {
     }
 }
 
+#[test]
+fn frames_sent_together_go_in_as_few_packets_as_fit_after_any_held_before() {
+    let listener = UdpSocket::bind(loopback()).unwrap();
+    listener.set_read_timeout(Some(WAIT)).unwrap();
+    let mut config = UdpConfig::new(loopback(), listener.local_addr().unwrap());
+    config.batch_frames = 4;
+    let mut a = UdpTransport::open(config).unwrap();
+    let full = |i: u16| CanFrame::new(CanId::Standard(i), &[i as u8; 8]).unwrap();
+    a.send(&full(0)).unwrap(); // held: the batch is not full
+    let together: Vec<CanFrame> = (1..=200).map(full).collect();
+    a.send_together(&together).unwrap();
+    let mut buf = [0u8; 2048];
+    let mut packets = Vec::new();
+    let mut frames = Vec::new();
+    while frames.len() < 201 {
+        let len = listener.recv(&mut buf).unwrap();
+        let header = canbus::cannelloni::parse_packet(&buf[..len], |f| match f {
+            WireFrame::Classic(f) => frames.push(f),
+            other => panic!("not a classic frame: {other:?}"),
+        })
+        .unwrap();
+        assert!(len <= canbus::cannelloni::MAX_PACKET, "{len} bytes");
+        packets.push(header.count);
+    }
+    assert_eq!(frames, (0..=200).map(full).collect::<Vec<_>>());
+    // 201 frames of 13 bytes: two packets, the first as full as 1472 bytes allow.
+    let first = (canbus::cannelloni::MAX_PACKET - canbus::cannelloni::HEADER_LEN) / 13;
+    assert_eq!(packets, [first as u16, 201 - first as u16]);
+    listener
+        .set_read_timeout(Some(Duration::from_millis(30)))
+        .unwrap();
+    assert!(listener.recv(&mut buf).is_err(), "nothing further");
+}
+
 fn raw_packet(seq_no: u8, frames: &[CanFrame]) -> Vec<u8> {
     encode_packet(
         seq_no,

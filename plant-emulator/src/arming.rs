@@ -69,11 +69,11 @@ pub fn arm(
         if start.elapsed() > timeout {
             return Err(ArmError::Timeout(timeout));
         }
-        for f in node.measurement_frames() {
-            bus.send(&f)?;
-            log(&f);
+        let set: Vec<canbus::CanFrame> = node.measurement_frames().collect();
+        bus.send_together(&set)?;
+        for f in &set {
+            log(f);
         }
-        bus.flush()?;
         warm_up();
         cycle += 1;
         let deadline = start + period * cycle;

@@ -326,11 +326,10 @@ pub fn run(
         }
         sent_at = Instant::now();
         awaiting = true;
+        bus.send_together(&frames)?;
         for f in &frames {
-            bus.send(f)?;
             log.line(f);
         }
-        bus.flush()?;
         if config.lockstep {
             let mut waited = Instant::now();
             let mut resends = 0;
@@ -342,11 +341,11 @@ pub fn run(
                     if waited.elapsed() > config.command_timeout {
                         if cycle == 0 && resends < 50 {
                             // The controller may not have been listening yet: offer the set again.
-                            for f in node.measurement_frames() {
-                                bus.send(&f)?;
-                                log.line(&f);
+                            let set: Vec<CanFrame> = node.measurement_frames().collect();
+                            bus.send_together(&set)?;
+                            for f in &set {
+                                log.line(f);
                             }
-                            bus.flush()?;
                             resends += 1;
                             waited = Instant::now();
                             continue;
@@ -439,8 +438,7 @@ pub fn run(
         }
     }
     let status = node.status_frame(true);
-    bus.send(&status)?;
-    bus.flush()?;
+    bus.send_together(&[status])?;
     log.line(&status);
     if let (Some(out), Some(dir)) = (log.out.as_mut(), &config.out) {
         out.flush().map_err(write_error(&dir.join("can.log")))?;

@@ -23,7 +23,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, SystemTime};
 
-use canbus::{BusError, BusSpec, CanFrame, Transport};
+use canbus::{BusError, BusSpec};
 use crossbeam_channel::Receiver;
 use serde::{Deserialize, Serialize};
 use suspension_dbc::e2e::E2eConfig;
@@ -232,13 +232,6 @@ fn core_config(config: &Config) -> CoreConfig {
     }
 }
 
-fn send_all(tx: &mut dyn Transport, frames: &[CanFrame]) -> Result<(), BusError> {
-    for f in frames {
-        tx.send(f)?;
-    }
-    tx.flush()
-}
-
 /// Runs the daemon until `signals.stop` is raised; `config_path` is re-read on SIGHUP.
 /// `on_ready` is called once the bus is open and the loop is about to start.
 pub fn run(
@@ -361,7 +354,7 @@ pub fn run(
         let out = core.emit(decision);
         let sending = clock.now_ns();
         record(&mut stats.split.encode, sending.saturating_sub(encoded));
-        let mut result = send_all(tx.as_mut(), &out.command_frames);
+        let mut result = tx.send_together(&out.command_frames);
         // The commands are out: the figures stop here, before the status frames.
         let sent = clock.now_ns();
         if out.fresh {
@@ -373,7 +366,7 @@ pub fn run(
         record(&mut stats.split.send, sent.saturating_sub(sending));
         record(&mut stats.compute, sent.saturating_sub(cycle_start));
         if let (Ok(()), Some(status)) = (&result, out.status_frames) {
-            result = send_all(tx.as_mut(), &status);
+            result = tx.send_together(&status);
         }
         if let Err(e) = result {
             let _ = telemetry_tx.try_send(Telemetry::BusError(e.to_string()));
@@ -409,7 +402,7 @@ pub fn run(
         .zip(alloc_count::thread_allocations())
         .map(|(before, after)| after - before);
     let final_command = core.shutdown();
-    if let Err(e) = send_all(tx.as_mut(), &final_command) {
+    if let Err(e) = tx.send_together(&final_command) {
         tracing::error!(error = %e, "final zero-force command not sent");
     }
     tracing::info!(cycles = core.cycles(), "stopped after a zero-force command");

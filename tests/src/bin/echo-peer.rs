@@ -96,10 +96,7 @@ fn try_main() -> Result<()> {
             continue;
         }
         seen = 0;
-        for f in encoder.encode(&Command::ZERO_FORCE) {
-            bus.send(&f)?;
-        }
-        bus.flush()?;
+        bus.send_together(&encoder.encode(&Command::ZERO_FORCE))?;
         let age = SystemTime::now().duration_since(stamp).unwrap_or_default();
         record(&mut latency, age.as_nanos() as u64);
         answered += 1;

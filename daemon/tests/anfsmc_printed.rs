@@ -99,7 +99,7 @@ fn anfsmc_is_equation_19_for_random_inputs_and_parameters() {
     for case in 0..300 {
         let config = random_config(&mut r);
         let adapt = case % 2 == 0;
-        let mut law = Anfsmc::printed(&config, &vehicle, adapt);
+        let mut law = Anfsmc::printed(&config, &vehicle, adapt).expect("the default corners");
         let mut networks = law.networks();
         for net in &mut networks {
             for input in 0..2 {

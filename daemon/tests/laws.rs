@@ -3,7 +3,7 @@
 #![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 
 use suspd::laws::allocation::Allocator;
-use suspd::laws::{anfsmc::Anfsmc, build, ControlLaw, LawConfig, LawName};
+use suspd::laws::{anfsmc::Anfsmc, build, BuildError, ControlLaw, LawConfig, LawName};
 use suspd::{CornerMode, Measurement, Vehicle};
 
 fn pseudo_random_measurement(seed: u64) -> Measurement {
@@ -42,7 +42,7 @@ fn names_round_trip_and_unknown_names_are_errors() {
 
 #[test]
 fn allocation_reproduces_the_generalised_forces() {
-    let allocator = Allocator::new(&Vehicle::default());
+    let allocator = Allocator::new(&Vehicle::default()).expect("the default corners");
     for w in [
         [1000.0, 0.0, 0.0],
         [0.0, 500.0, 0.0],
@@ -54,6 +54,31 @@ fn allocation_reproduces_the_generalised_forces() {
             assert!((a - b).abs() < 1e-9, "{w:?} -> {back:?}");
         }
     }
+}
+
+#[test]
+fn corners_that_cannot_carry_roll_apart_are_refused_not_a_panic() {
+    // Positive and finite, so the vehicle validates, but GGᵀ underflows to singular.
+    let vehicle = Vehicle {
+        cg_to_left_wheels: 1e-200,
+        cg_to_right_wheels: 1e-200,
+        ..Vehicle::default()
+    };
+    assert_eq!(vehicle.validate(), Ok(()));
+    for law in [
+        LawName::Skyhook,
+        LawName::Pid,
+        LawName::SmcSat,
+        LawName::Anfsmc,
+        LawName::AnfsmcEq,
+    ] {
+        let e = build(law, &LawConfig::default(), &vehicle, 0.002)
+            .map(|_| ())
+            .unwrap_err();
+        assert!(matches!(e, BuildError::Geometry(_)), "{law}: {e:?}");
+        assert!(e.to_string().contains("cg_to_"), "{e}");
+    }
+    assert!(build(LawName::Passive, &LawConfig::default(), &vehicle, 0.002).is_ok());
 }
 
 #[test]
@@ -123,12 +148,14 @@ fn the_passive_law_commands_nothing() {
 #[test]
 fn anfsmc_adaptation_stays_bounded_under_any_input() {
     let vehicle = Vehicle::default();
-    let mut law = Anfsmc::printed(&LawConfig::default().anfsmc, &vehicle, true);
+    let mut law =
+        Anfsmc::printed(&LawConfig::default().anfsmc, &vehicle, true).expect("the default corners");
     for k in 0..200_000 {
         law.step(&pseudo_random_measurement(k), 0.002);
     }
     assert!(law.within_bounds());
-    let fixed_start = Anfsmc::printed(&LawConfig::default().anfsmc, &vehicle, true);
+    let fixed_start =
+        Anfsmc::printed(&LawConfig::default().anfsmc, &vehicle, true).expect("the default corners");
     let moved = law.networks()[0]
         .w
         .iter()
@@ -145,8 +172,8 @@ fn anfsmc_channels_adapt_each_on_its_own_error() {
     // the heave network alone, to the last bit of the others.
     let vehicle = Vehicle::default();
     let config = LawConfig::default().anfsmc;
-    let mut law = Anfsmc::printed(&config, &vehicle, true);
-    let mut other = Anfsmc::printed(&config, &vehicle, true);
+    let mut law = Anfsmc::printed(&config, &vehicle, true).expect("the default corners");
+    let mut other = Anfsmc::printed(&config, &vehicle, true).expect("the default corners");
     for k in 0..5000 {
         let m = pseudo_random_measurement(k);
         let mut heave_moved = m;
@@ -166,7 +193,8 @@ fn anfsmc_channels_adapt_each_on_its_own_error() {
 #[test]
 fn anfsmc_networks_of_another_shape_are_refused() {
     let vehicle = Vehicle::default();
-    let mut law = Anfsmc::printed(&LawConfig::default().anfsmc, &vehicle, true);
+    let mut law =
+        Anfsmc::printed(&LawConfig::default().anfsmc, &vehicle, true).expect("the default corners");
     let before = law.networks();
     let mut wrong = before.clone();
     wrong[2].w.pop();
@@ -183,7 +211,8 @@ fn anfsmc_networks_of_another_shape_are_refused() {
 #[test]
 fn anfsmc_fixed_never_adapts() {
     let vehicle = Vehicle::default();
-    let mut law = Anfsmc::printed(&LawConfig::default().anfsmc, &vehicle, false);
+    let mut law = Anfsmc::printed(&LawConfig::default().anfsmc, &vehicle, false)
+        .expect("the default corners");
     let before = law.networks()[1].lambda.clone();
     for k in 0..1000 {
         law.step(&pseudo_random_measurement(k), 0.002);

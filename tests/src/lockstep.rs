@@ -119,7 +119,7 @@ pub enum RunError {
     Road(#[from] plant_emulator::road::RoadError),
     /// The law cannot be designed.
     #[error(transparent)]
-    Law(#[from] laws::lqr::LqrDesignError),
+    Law(#[from] laws::BuildError),
     /// The observer cannot be designed.
     #[error(transparent)]
     Observer(#[from] suspd::observer::ObserverError),

@@ -8,6 +8,15 @@ use nalgebra::{Matrix3, SMatrix, Vector3};
 
 use crate::vehicle::Vehicle;
 
+/// Corner positions that cannot split a force into heave, pitch and roll: all four on one
+/// line, or so far apart or so close that GGᵀ cannot be inverted in floating point.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("the corner positions {corners:?} (x, y from the CG, m) cannot carry heave, pitch and roll apart: check the vehicle's cg_to_* distances")]
+pub struct SingularGeometry {
+    /// Corner (x, y) FL, FR, RL, RR.
+    pub corners: [(f64, f64); 4],
+}
+
 /// The corner allocation of one vehicle.
 #[derive(Debug, Clone)]
 pub struct Allocator {
@@ -17,7 +26,7 @@ pub struct Allocator {
 
 impl Allocator {
     /// For a vehicle's corner positions.
-    pub fn new(vehicle: &Vehicle) -> Self {
+    pub fn new(vehicle: &Vehicle) -> Result<Self, SingularGeometry> {
         let xy = vehicle.corner_xy();
         let geometry = SMatrix::<f64, 3, 4>::from_fn(|r, c| match r {
             0 => 1.0,
@@ -25,13 +34,15 @@ impl Allocator {
             _ => xy[c].1,
         });
         let ggt: Matrix3<f64> = geometry * geometry.transpose();
-        let inverse = ggt.try_inverse().unwrap_or_else(|| {
-            unreachable!("four corners off one line span heave, pitch and roll")
-        });
-        Allocator {
-            pseudo_inverse: geometry.transpose() * inverse,
+        let pseudo_inverse = ggt
+            .try_inverse()
+            .map(|inverse| geometry.transpose() * inverse)
+            .filter(|p| p.iter().all(|v| v.is_finite()))
+            .ok_or(SingularGeometry { corners: xy })?;
+        Ok(Allocator {
+            pseudo_inverse,
             geometry,
-        }
+        })
     }
 
     /// Corner forces FL, FR, RL, RR for [heave force, pitch moment, roll moment].

@@ -34,7 +34,7 @@
 use thiserror::Error;
 use wide::f64x4;
 
-use super::allocation::Allocator;
+use super::allocation::{Allocator, SingularGeometry};
 use super::channels::{errors, SEAT};
 use super::config::{AnfsmcConfig, EquivalentControl};
 use super::smc::equivalent_control;
@@ -380,8 +380,13 @@ pub struct Anfsmc {
 
 impl Anfsmc {
     /// For a vehicle; `adapt` false freezes the network at its initial parameters.
-    pub fn new(config: &AnfsmcConfig, form: Form, vehicle: &Vehicle, adapt: bool) -> Self {
-        Anfsmc {
+    pub fn new(
+        config: &AnfsmcConfig,
+        form: Form,
+        vehicle: &Vehicle,
+        adapt: bool,
+    ) -> Result<Self, SingularGeometry> {
+        Ok(Anfsmc {
             config: config.clone(),
             form,
             adapt,
@@ -389,13 +394,17 @@ impl Anfsmc {
             gain: Lanes::new(vehicle.channel_inertia()) * Lanes::new(config.k),
             error_scale: Lanes::new(config.error_scale),
             rate_scale: Lanes::new(config.rate_scale),
-            allocator: Allocator::new(vehicle),
+            allocator: Allocator::new(vehicle)?,
             vehicle: vehicle.clone(),
-        }
+        })
     }
 
     /// The paper's law.
-    pub fn printed(config: &AnfsmcConfig, vehicle: &Vehicle, adapt: bool) -> Self {
+    pub fn printed(
+        config: &AnfsmcConfig,
+        vehicle: &Vehicle,
+        adapt: bool,
+    ) -> Result<Self, SingularGeometry> {
         Self::new(config, Form::Printed, vehicle, adapt)
     }
 

@@ -42,6 +42,17 @@ pub use suspension_dbc::ControlLaw as LawName;
 /// A name that is not a law.
 pub use suspension_dbc::UnknownValue as UnknownLaw;
 
+/// A law that cannot be made for this vehicle and these gains.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BuildError {
+    /// The LQR design did not converge.
+    #[error(transparent)]
+    Lqr(#[from] lqr::LqrDesignError),
+    /// The corners cannot carry the body channels apart.
+    #[error(transparent)]
+    Geometry(#[from] allocation::SingularGeometry),
+}
+
 /// Builds a law for a vehicle at control period `dt`; active laws come saturated and
 /// rate-limited.
 pub fn build(
@@ -49,28 +60,28 @@ pub fn build(
     config: &LawConfig,
     vehicle: &Vehicle,
     dt: f64,
-) -> Result<Box<dyn ControlLaw>, lqr::LqrDesignError> {
+) -> Result<Box<dyn ControlLaw>, BuildError> {
     use limits::Limited;
     Ok(match name {
         LawName::Passive => Box::new(passive::Passive),
         LawName::SemiActive => Box::new(semi_active::SemiActive::new(&config.semi_active, vehicle)),
         LawName::Skyhook => Box::new(Limited::new(
-            skyhook::Skyhook::new(&config.skyhook, vehicle),
+            skyhook::Skyhook::new(&config.skyhook, vehicle)?,
             vehicle,
             dt,
         )),
         LawName::Pid => Box::new(Limited::new(
-            pid::Pid::new(&config.pid, vehicle),
+            pid::Pid::new(&config.pid, vehicle)?,
             vehicle,
             dt,
         )),
         LawName::SmcSat => Box::new(Limited::new(
-            smc::Smc::new(&config.smc, vehicle, smc::Boundary::Saturation),
+            smc::Smc::new(&config.smc, vehicle, smc::Boundary::Saturation)?,
             vehicle,
             dt,
         )),
         LawName::SmcTanh => Box::new(Limited::new(
-            smc::Smc::new(&config.smc, vehicle, smc::Boundary::Tanh),
+            smc::Smc::new(&config.smc, vehicle, smc::Boundary::Tanh)?,
             vehicle,
             dt,
         )),
@@ -80,7 +91,7 @@ pub fn build(
             dt,
         )),
         LawName::Anfsmc | LawName::AnfsmcFixed => Box::new(Limited::new(
-            anfsmc::Anfsmc::printed(&config.anfsmc, vehicle, name == LawName::Anfsmc),
+            anfsmc::Anfsmc::printed(&config.anfsmc, vehicle, name == LawName::Anfsmc)?,
             vehicle,
             dt,
         )),
@@ -90,7 +101,7 @@ pub fn build(
                 anfsmc::Form::OnEquivalentControl(config.anfsmc_eq.equivalent.clone()),
                 vehicle,
                 name == LawName::AnfsmcEq,
-            ),
+            )?,
             vehicle,
             dt,
         )),

@@ -1,6 +1,6 @@
 //! PID per channel on heave, pitch, roll and seat (reference zero), with a bounded integrator.
 
-use super::allocation::Allocator;
+use super::allocation::{Allocator, SingularGeometry};
 use super::channels::{errors, SEAT};
 use super::config::PidConfig;
 use super::{ControlLaw, LawName};
@@ -18,15 +18,15 @@ pub struct Pid {
 
 impl Pid {
     /// For a vehicle.
-    pub fn new(config: &PidConfig, vehicle: &Vehicle) -> Self {
+    pub fn new(config: &PidConfig, vehicle: &Vehicle) -> Result<Self, SingularGeometry> {
         let reach = vehicle.channel_reach();
         let integral_limit = std::array::from_fn(|ch| config.integral_limit * reach[ch]);
-        Pid {
+        Ok(Pid {
             config: config.clone(),
-            allocator: Allocator::new(vehicle),
+            allocator: Allocator::new(vehicle)?,
             integral: [0.0; 4],
             integral_limit,
-        }
+        })
     }
 }
 

@@ -1,7 +1,7 @@
 //! Active skyhook: per channel a damper (and optionally a spring) to the sky, F = −c·ẏ − k·y,
 //! plus cancelling part of the passive damper so less road motion reaches the body.
 
-use super::allocation::Allocator;
+use super::allocation::{Allocator, SingularGeometry};
 use super::channels::{errors, passive_forces, SEAT};
 use super::config::SkyhookConfig;
 use super::{ControlLaw, LawName};
@@ -18,12 +18,12 @@ pub struct Skyhook {
 
 impl Skyhook {
     /// For a vehicle.
-    pub fn new(config: &SkyhookConfig, vehicle: &Vehicle) -> Self {
-        Skyhook {
+    pub fn new(config: &SkyhookConfig, vehicle: &Vehicle) -> Result<Self, SingularGeometry> {
+        Ok(Skyhook {
             config: config.clone(),
-            allocator: Allocator::new(vehicle),
+            allocator: Allocator::new(vehicle)?,
             vehicle: vehicle.clone(),
-        }
+        })
     }
 }
 

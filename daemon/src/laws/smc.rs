@@ -2,7 +2,7 @@
 //! control u_eq cancels the chosen fractions of the nominal passive spring and damper forces
 //! and −Mλė holds ṡ = 0; the switching term −M k sat(s/φ) (or tanh) drives s to zero.
 
-use super::allocation::Allocator;
+use super::allocation::{Allocator, SingularGeometry};
 use super::channels::{errors, passive_forces, SEAT};
 use super::config::{EquivalentControl, SmcConfig};
 use super::{ControlLaw, LawName};
@@ -45,13 +45,17 @@ pub struct Smc {
 
 impl Smc {
     /// For a vehicle.
-    pub fn new(config: &SmcConfig, vehicle: &Vehicle, boundary: Boundary) -> Self {
-        Smc {
+    pub fn new(
+        config: &SmcConfig,
+        vehicle: &Vehicle,
+        boundary: Boundary,
+    ) -> Result<Self, SingularGeometry> {
+        Ok(Smc {
             config: config.clone(),
             boundary,
-            allocator: Allocator::new(vehicle),
+            allocator: Allocator::new(vehicle)?,
             vehicle: vehicle.clone(),
-        }
+        })
     }
 }
 

@@ -47,9 +47,9 @@ pub enum RuntimeError {
     /// The bus would not open or failed.
     #[error(transparent)]
     Bus(#[from] BusError),
-    /// The LQR design failed.
+    /// The law cannot be made for this vehicle and these gains.
     #[error(transparent)]
-    Law(#[from] laws::lqr::LqrDesignError),
+    Law(#[from] laws::BuildError),
     /// The latency histograms could not be made.
     #[error("latency histograms: {0}")]
     Stats(#[from] hdrhistogram::CreationError),

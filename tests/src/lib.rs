@@ -6,6 +6,7 @@
 //! - [`latency`]: `hil latency`: cyclictest, an echo peer and suspd on one bus, in turn.
 //! - [`report`]: `report.json` of a `hil run`, typed.
 //! - [`progress`]: progress on stderr, a bar on a terminal and sparse lines in a pipe.
+//! - [`tune`]: `hil tune`: gains searched on the training set, sharded and merged.
 //! - `bus-peer`: sends, receives or echoes numbered frames on any bus, printing a JSON
 //!   summary; the cross-process transport tests and the frame-latency anchor use it.
 //! - `echo-peer`: answers each STATE set with a command at once, in suspd's place: the
@@ -27,3 +28,4 @@ pub mod progress;
 pub mod realtime;
 pub mod report;
 pub mod tools;
+pub mod tune;

@@ -40,6 +40,58 @@ enum Command {
     /// frame-triggered, suspd at its fixed rate; writes DIR/latency.json, latency.md and
     /// SVG histograms. Installs rt-tests (and stress-ng for --load cpu) when missing and root.
     Latency(LatencyArgs),
+    /// Tune a law's gains on the training set (never on a road or car Table I or the
+    /// validation tables report): writes DIR/LAW.toml, loadable with `hil compare --laws`,
+    /// and DIR/LAW.json, the record. `--shard K/N` runs one slice; `hil tune merge DIR...`
+    /// joins the slices.
+    Tune(TuneArgs),
+}
+
+#[derive(clap::Args, Debug)]
+#[command(args_conflicts_with_subcommands = true)]
+struct TuneArgs {
+    #[command(subcommand)]
+    merge: Option<TuneCommand>,
+    /// The law to tune (passive has no gains).
+    #[arg(long)]
+    law: Option<LawName>,
+    /// Candidates scored in all, each one run of the law on every case of the set (on the
+    /// training set about 5 s a candidate on two cores).
+    #[arg(long, default_value_t = 360)]
+    budget: usize,
+    /// Independent starts the budget is split over (default: one per 100 candidates).
+    #[arg(long)]
+    starts: Option<usize>,
+    /// `train`: 24 runs of 20 s a candidate; `test`: 2 runs of 2 s, for tests.
+    #[arg(long, value_enum, default_value_t = hil::tune::sets::TuningSet::Train)]
+    set: hil::tune::sets::TuningSet,
+    /// Seed of the starts' random streams.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Run only slice K of N of the starts (K from 1); merge the slices with `hil tune merge`.
+    #[arg(long, value_name = "K/N")]
+    shard: Option<hil::tune::Shard>,
+    /// `sensor`: the laws run from the car's sensors through the observer; `state`: from
+    /// its true state (the lab oracle).
+    #[arg(long, value_parser = ["sensor", "state"], default_value = "sensor")]
+    measurements: String,
+    /// Output directory.
+    #[arg(long, default_value = "out/tune")]
+    out: PathBuf,
+}
+
+#[derive(Subcommand, Debug)]
+enum TuneCommand {
+    /// Join the shard records (`LAW.shard-K-of-N.json`) in these directories into LAW.toml
+    /// and LAW.json, as the unsharded tuning would have written them.
+    Merge {
+        /// Directories holding the shard records.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Output directory (default: the first directory).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
 }
 
 #[derive(clap::Args, Debug)]
@@ -417,11 +469,80 @@ fn plots_from_csv(dir: &Path) -> Result<()> {
     Ok(())
 }
 
+fn tune(args: &TuneArgs) -> Result<()> {
+    use hil::tune::{self, TuneSpec};
+    if let Some(TuneCommand::Merge { dirs, out }) = &args.merge {
+        let records = tune::read_shards(dirs)?;
+        let mut laws: Vec<LawName> = Vec::new();
+        for r in &records {
+            if !laws.contains(&r.spec.law) {
+                laws.push(r.spec.law);
+            }
+        }
+        let out = out.as_ref().unwrap_or(&dirs[0]);
+        for law in laws {
+            let shards: Vec<_> = records
+                .iter()
+                .filter(|r| r.spec.law == law)
+                .cloned()
+                .collect();
+            let merged = tune::merge(&shards)?;
+            for path in tune::write_record(out, &merged)? {
+                println!("wrote {}", path.display());
+            }
+        }
+        return Ok(());
+    }
+    let law = args
+        .law
+        .ok_or_else(|| anyhow::anyhow!("--law is required (or `hil tune merge DIR...`)"))?;
+    let measurements = match args.measurements.as_str() {
+        "state" => suspd::config::Measurements::State,
+        _ => suspd::config::Measurements::Sensor,
+    };
+    let spec = TuneSpec {
+        law,
+        budget: args.budget,
+        starts: args.starts.unwrap_or(TuneSpec::default_starts(args.budget)),
+        set: args.set,
+        seed: args.seed,
+        measurements,
+    };
+    let started = std::time::Instant::now();
+    let progress = std::sync::Mutex::new(Progress::on_stderr());
+    let record = tune::tune(&spec, args.shard, |done, total, best| {
+        if let Ok(mut p) = progress.lock() {
+            p.update(
+                &format!("{law}: {done}/{total} candidates, best {best:.4}"),
+                done as f64 / total.max(1) as f64,
+            );
+        }
+    })?;
+    if let Ok(p) = progress.lock() {
+        p.finish();
+    }
+    match &record.best {
+        Some(best) => eprintln!(
+            "{law}: best objective {:.4} (start {}) after {} candidates in {:.0} s",
+            best.objective,
+            best.start,
+            record.starts.iter().map(|s| s.evaluations).sum::<usize>(),
+            started.elapsed().as_secs_f64()
+        ),
+        None => eprintln!("{law}: no candidate could be scored"),
+    }
+    for path in tune::write_record(&args.out, &record)? {
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
 fn try_main() -> Result<()> {
     match Cli::parse().command {
         Command::Compare(args) => compare(&args),
         Command::Run(args) => hil_run(&args),
         Command::Latency(args) => latency(&args),
+        Command::Tune(args) => tune(&args),
     }
 }
 

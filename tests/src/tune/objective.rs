@@ -1,0 +1,171 @@
+//! How a candidate is scored: comfort against passive on every case of the set, with road
+//! holding and rattle space as constraints.
+//!
+//! Per case, comfort is the mean of four ratios to passive on the same case: seat Wk RMS
+//! acceleration and body heave, pitch and roll RMS acceleration (1 is passive, lower is
+//! better). The constraints add a penalty: 10 per unit of the relative excess of
+//! suspension travel over 0.14 m and of dynamic tyre load over 1.05 × passive, and 10 for a
+//! run in which the controller entered failsafe or an adapted parameter left its bounds. A
+//! run that cannot be made (an LQR design that does not converge, a broken loop) or whose
+//! figures are not finite scores infinity. The objective is the mean over the cases.
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use suspd::laws::{LawConfig, LawName};
+
+use super::sets::Case;
+use crate::lockstep::{run, Bench, RunError};
+use plant_emulator::metrics::Metrics;
+use suspd::config::Measurements;
+
+/// Suspension travel allowed, m (the car's rattle space is 0.15 m).
+pub const TRAVEL_LIMIT: f64 = 0.14;
+/// Dynamic tyre load allowed, as a multiple of passive's on the same case.
+pub const TYRE_LOAD_LIMIT: f64 = 1.05;
+/// Penalty per unit of relative excess over a limit, and for a failsafe.
+const PENALTY: f64 = 10.0;
+
+/// One case's bench and passive's figures on it.
+#[derive(Debug, Clone)]
+pub struct Reference {
+    /// The case.
+    pub case: Case,
+    bench: Bench,
+    passive: Metrics,
+}
+
+/// Runs passive on every case (in parallel), the reference every candidate is scored against.
+pub fn references(cases: &[Case], measurements: Measurements) -> Result<Vec<Reference>, String> {
+    cases
+        .par_iter()
+        .map(|case| {
+            let mut bench = case.bench().map_err(|e| format!("{}: {e}", case.label()))?;
+            bench.measurements = measurements;
+            let passive = run(&bench.spec(LawName::Passive), |_| {})
+                .map_err(|e| format!("passive on {}: {e}", case.label()))?
+                .metrics;
+            Ok(Reference {
+                case: case.clone(),
+                bench,
+                passive,
+            })
+        })
+        .collect()
+}
+
+/// A candidate's figures on one case.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CaseScore {
+    /// The case, as [`Case::label`] spells it.
+    pub case: String,
+    /// Mean comfort ratio to passive (seat Wk, heave, pitch, roll RMS acceleration).
+    #[serde(with = "super::finite")]
+    pub comfort: f64,
+    /// Peak suspension travel, m.
+    #[serde(with = "super::finite")]
+    pub travel_peak: f64,
+    /// Dynamic tyre load over passive's.
+    #[serde(with = "super::finite")]
+    pub tyre_load_vs_passive: f64,
+    /// Failsafe entries of the controller.
+    pub failsafe_entries: u64,
+    /// Adapted parameters stayed within bounds (true for laws that do not adapt).
+    pub within_bounds: bool,
+    /// Comfort plus penalties; infinite (null in JSON) when the run could not be made.
+    #[serde(with = "super::finite")]
+    pub score: f64,
+    /// Why the run could not be made, when it could not.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
+}
+
+fn ratio(ours: f64, passive: f64) -> f64 {
+    if passive > 0.0 {
+        ours / passive
+    } else {
+        f64::INFINITY
+    }
+}
+
+fn excess(value: f64, limit: f64) -> f64 {
+    (value / limit - 1.0).max(0.0)
+}
+
+/// Scores `law` with `laws` on one case.
+pub fn score_case(law: LawName, laws: &LawConfig, reference: &Reference) -> CaseScore {
+    let mut bench = reference.bench.clone();
+    bench.laws = laws.clone();
+    let label = reference.case.label();
+    let outcome = match run(&bench.spec(law), |_| {}) {
+        Ok(outcome) => outcome,
+        Err(e) => return failed(label, &e),
+    };
+    let (m, p) = (&outcome.metrics, &reference.passive);
+    let comfort = [
+        ratio(m.seat_wk_rms, p.seat_wk_rms),
+        ratio(m.heave.rms_acc, p.heave.rms_acc),
+        ratio(m.pitch.rms_acc, p.pitch.rms_acc),
+        ratio(m.roll.rms_acc, p.roll.rms_acc),
+    ]
+    .iter()
+    .sum::<f64>()
+        / 4.0;
+    let tyre = ratio(m.tyre_load_ratio, p.tyre_load_ratio);
+    let failsafe_entries = outcome.controller.failsafe_entries();
+    let within_bounds = outcome
+        .controller
+        .law()
+        .adaptation_within_bounds()
+        .unwrap_or(true);
+    let mut score = comfort
+        + PENALTY * excess(m.travel_peak, TRAVEL_LIMIT)
+        + PENALTY * excess(tyre, TYRE_LOAD_LIMIT);
+    if failsafe_entries > 0 || !within_bounds {
+        score += PENALTY;
+    }
+    if !score.is_finite() {
+        score = f64::INFINITY;
+    }
+    CaseScore {
+        case: label,
+        comfort,
+        travel_peak: m.travel_peak,
+        tyre_load_vs_passive: tyre,
+        failsafe_entries,
+        within_bounds,
+        score,
+        error: None,
+    }
+}
+
+fn failed(case: String, e: &RunError) -> CaseScore {
+    CaseScore {
+        case,
+        comfort: f64::INFINITY,
+        travel_peak: f64::INFINITY,
+        tyre_load_vs_passive: f64::INFINITY,
+        failsafe_entries: 0,
+        within_bounds: false,
+        score: f64::INFINITY,
+        error: Some(e.to_string()),
+    }
+}
+
+/// A candidate on every case (in parallel), and the mean score, summed in case order so the
+/// result does not depend on the thread count.
+pub fn evaluate(law: LawName, laws: &LawConfig, references: &[Reference]) -> (f64, Vec<CaseScore>) {
+    let cases: Vec<CaseScore> = references
+        .par_iter()
+        .map(|r| score_case(law, laws, r))
+        .collect();
+    let total: f64 = cases.iter().map(|c| c.score).sum();
+    let mean = total / cases.len().max(1) as f64;
+    (
+        if mean.is_finite() {
+            mean
+        } else {
+            f64::INFINITY
+        },
+        cases,
+    )
+}

@@ -27,6 +27,10 @@ pub struct Armed {
     pub controller_failsafe_entries: u64,
     /// The controller's loop overruns before the road (its heartbeat's count).
     pub controller_overruns: u64,
+    /// When arming's next set was due: the road's first set goes out then, so the sets keep
+    /// one phase from arming into the road (a controller locked to it stays locked).
+    #[serde(skip)]
+    pub next_set_at: Option<Instant>,
 }
 
 /// Why a run could not be armed.
@@ -103,6 +107,7 @@ pub fn arm(
                     waited_s: start.elapsed().as_secs_f64(),
                     controller_failsafe_entries: entries,
                     controller_overruns: hb.overruns_raw().max(0) as u64,
+                    next_set_at: Some(deadline),
                 });
             }
         }

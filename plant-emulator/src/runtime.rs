@@ -101,6 +101,10 @@ pub struct RunSummary {
     pub commands_resumed: Vec<f64>,
     /// STATE set written to its first command received, on the emulator's monotonic clock.
     pub round_trip: RoundTripFigures,
+    /// The round trip's non-empty buckets as (the bucket's highest value, ns; samples), so
+    /// separate runs' round trips merge into one distribution.
+    #[serde(default)]
+    pub round_trip_recorded: Vec<(u64, u64)>,
     /// The SCHED_FIFO priority the cycle thread ran at, when one was asked for and granted.
     pub fifo_priority: Option<u8>,
     /// What arming saw, when the run was armed.
@@ -252,6 +256,19 @@ impl RoundTrips {
             _ => RoundTripFigures::default(),
         }
     }
+
+    fn recorded(&self) -> Vec<(u64, u64)> {
+        self.0.as_ref().map_or_else(Vec::new, |h| {
+            h.iter_recorded()
+                .map(|v| {
+                    (
+                        h.highest_equivalent(v.value_iterated_to()),
+                        v.count_at_value(),
+                    )
+                })
+                .collect()
+        })
+    }
 }
 
 /// Runs the node until its road ends, or until `stop` is raised.
@@ -303,7 +320,9 @@ pub fn run(
         )?),
         _ => None,
     };
-    let start = Instant::now();
+    let start = armed
+        .and_then(|a| a.next_set_at)
+        .unwrap_or_else(Instant::now);
     // A histogram, not a list: a day-long run keeps the same few kilobytes.
     let mut round_trips = RoundTrips::new();
     let mut trips = Vec::new();
@@ -461,6 +480,7 @@ pub fn run(
         fifo_priority,
         armed,
         round_trip: round_trips.figures(),
+        round_trip_recorded: round_trips.recorded(),
         metrics: node.metrics(),
     };
     if let Some(dir) = &config.out {

@@ -3,7 +3,7 @@
 
 #![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use canbus::{CanFrame, CanId, InProcessBus, Transport};
 use plant_emulator::arming::{arm, ArmError, Flat, STEADY_HEARTBEATS};
@@ -66,6 +66,7 @@ fn the_road_waits_for_a_steady_run_of_active_heartbeats() {
     let mut published = 0usize;
     let mut warm_ups = 0usize;
     let mut node = node();
+    let before = Instant::now();
     let armed = arm(
         &mut emulator,
         &mut node,
@@ -82,6 +83,16 @@ fn the_road_waits_for_a_steady_run_of_active_heartbeats() {
     assert!(warm_ups >= sent);
     // The car was not stepped: the road has not started.
     assert_eq!(node.sim().steps(), 0);
+    // The road's first set is due a period after arming's last, on arming's grid.
+    let due = armed
+        .next_set_at
+        .expect("a steady run says when the next set is due");
+    let grid = Duration::from_millis(2) * published as u32;
+    assert!(
+        due >= before + grid && due < before + grid + Duration::from_secs(1),
+        "next set {:?} after the start for {published} sets",
+        due - before
+    );
 }
 
 #[test]

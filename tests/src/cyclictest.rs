@@ -6,17 +6,17 @@ use suspd::runtime::stats::{LogBins, Percentiles};
 /// Longest latency cyclictest bins, µs; longer ones are counted as overflows at its max.
 pub const HISTOGRAM_US: u32 = 20_000;
 
-/// cyclictest's arguments: one thread, `period_us` apart, memory locked, for `seconds`, at
+/// cyclictest's arguments: one thread, `period_us` apart, memory locked, for `loops` wake-ups, at
 /// SCHED_FIFO `priority` or the default scheduler, on `cpu` when given (suspd's). `--laptop` keeps it from holding
 /// /dev/cpu_dma_latency at 0, which would speed up every process's wake-up while it runs
 /// and not while suspd runs alone.
-pub fn args(period_us: u64, seconds: u64, priority: Option<u8>, cpu: Option<usize>) -> Vec<String> {
+pub fn args(period_us: u64, loops: u64, priority: Option<u8>, cpu: Option<usize>) -> Vec<String> {
     let mut args = vec![
         "--mlockall".to_string(),
         "--laptop".into(),
         "--quiet".into(),
         format!("--interval={period_us}"),
-        format!("--duration={seconds}"),
+        format!("--loops={loops}"),
         format!("--histogram={HISTOGRAM_US}"),
     ];
     if let Some(p) = priority {
@@ -36,6 +36,10 @@ pub struct Measured {
     pub wake_up: Percentiles,
     /// The same in doubling bins.
     pub bins: LogBins,
+    /// cyclictest's histogram: (µs, samples) for each non-empty µs, overflows at the max.
+    pub counts_us: Vec<(u64, u64)>,
+    /// Its largest latency, µs.
+    pub max_us: u64,
 }
 
 /// Why cyclictest's output does not read.
@@ -85,6 +89,29 @@ pub fn parse(output: &str) -> Result<Measured, ParseError> {
     if overflows > 0 {
         counts.push((max, overflows));
     }
+    Ok(figures(counts, max))
+}
+
+/// Separate runs' histograms as one run's.
+pub fn merged<'a>(runs: impl IntoIterator<Item = &'a Measured>) -> Option<Measured> {
+    let mut counts = Vec::new();
+    let mut max = None;
+    for run in runs {
+        counts.extend_from_slice(&run.counts_us);
+        max = max.max(Some(run.max_us));
+    }
+    max.map(|max| figures(counts, max))
+}
+
+fn figures(mut counts: Vec<(u64, u64)>, max: u64) -> Measured {
+    counts.sort_unstable();
+    counts.dedup_by(|later, earlier| {
+        let same = later.0 == earlier.0;
+        if same {
+            earlier.1 += later.1;
+        }
+        same
+    });
     counts.retain(|(_, n)| *n > 0);
     let total: u64 = counts.iter().map(|(_, n)| n).sum();
     let at = |q: f64| -> f64 {
@@ -125,7 +152,12 @@ pub fn parse(output: &str) -> Result<Measured, ParseError> {
         }
         upper *= 2;
     }
-    Ok(Measured { wake_up, bins })
+    Measured {
+        wake_up,
+        bins,
+        counts_us: counts,
+        max_us: max,
+    }
 }
 
 #[cfg(test)]
@@ -147,6 +179,24 @@ mod tests {
     }
 
     #[test]
+    fn runs_merged_read_as_one_run_over_all_their_samples() {
+        let quiet = parse(OUTPUT).expect("reads");
+        let busy = parse("# Histogram\n000009 000050\n000030 000050\n# Max Latencies: 00030\n")
+            .expect("reads");
+        let both = merged([&quiet, &busy]).expect("two runs");
+        assert_eq!(both.wake_up.count, 200);
+        assert_eq!(both.wake_up.p50_us, 9.0);
+        assert_eq!(both.wake_up.p99_us, 30.0);
+        assert_eq!(both.wake_up.max_us, 40.0);
+        assert_eq!(
+            both.counts_us,
+            [(3, 10), (5, 80), (9, 59), (30, 50), (40, 1)]
+        );
+        assert_eq!(merged([&quiet]), Some(quiet));
+        assert_eq!(merged([]), None);
+    }
+
+    #[test]
     fn output_without_a_histogram_or_a_max_is_an_error() {
         assert_eq!(
             parse("# Max Latencies: 00040\n"),
@@ -163,6 +213,7 @@ mod tests {
     fn the_command_line_follows_the_plan() {
         let fifo = args(2000, 5, Some(80), Some(1));
         assert!(fifo.contains(&"--interval=2000".to_string()));
+        assert!(fifo.contains(&"--loops=5".to_string()));
         assert!(fifo.contains(&"--priority=80".to_string()));
         assert!(fifo.contains(&"--affinity=1".to_string()));
         let plain = args(2000, 5, None, None);

@@ -1,7 +1,7 @@
 //! What `echo-peer` (the latency anchor in suspd's place) reports.
 
 use serde::{Deserialize, Serialize};
-use suspd::runtime::stats::{LogBins, Percentiles};
+use suspd::runtime::stats::{LogBins, Percentiles, Recorded};
 
 /// The echo peer's summary, printed and written with `--stats`.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -16,4 +16,6 @@ pub struct EchoSummary {
     pub sensor_to_actuator: Percentiles,
     /// The same in doubling bins.
     pub sensor_to_actuator_bins: LogBins,
+    /// The same bucket by bucket, so separate runs merge.
+    pub sensor_to_actuator_recorded: Recorded,
 }

@@ -6,6 +6,11 @@
 //! 3. suspd (default law, STATE path) frame-triggered, driven by the emulator;
 //! 4. suspd at its fixed rate.
 //!
+//! The four take turns slice by slice (a slice of each, then the next slice of each), and
+//! each stage's figures come from its slices' histograms merged: on a shared machine the
+//! latency moves from one ten seconds to the next, and stages run one after the other
+//! whole would compare different stretches of it.
+//!
 //! Then `latency.json`, `latency.md` and SVG histograms of wake-up and sensor-to-actuator
 //! latency per stage. With `--load cpu` a CPU hog runs on every core at the default
 //! scheduler through all four.
@@ -16,9 +21,10 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
-use plant_emulator::runtime::{RoundTripFigures, RunSummary};
+use plant_emulator::runtime::RunSummary;
 use serde::{Deserialize, Serialize};
-use suspd::runtime::stats::{ComputeSplit, LogBins, Percentiles};
+use suspd::runtime::stats::{self, log_bins, percentiles, ComputeSplit, LogBins, Percentiles};
+use suspd::runtime::{LatencyBins, Summary};
 
 use crate::cyclictest;
 use crate::echo::EchoSummary;
@@ -50,6 +56,9 @@ pub enum LatencyError {
     /// A bad option.
     #[error("{0}")]
     Usage(String),
+    /// The histogram the slices merge into could not be made.
+    #[error("cannot make a histogram: {0}")]
+    Histogram(#[from] hdrhistogram::CreationError),
 }
 
 type Result<T, E = LatencyError> = std::result::Result<T, E>;
@@ -63,6 +72,8 @@ pub struct LatencySpec {
     pub rate_hz: f64,
     /// Length of each stage, s.
     pub duration_s: f64,
+    /// About how long each stage runs before the next takes its turn, s.
+    pub slice_s: f64,
     /// Load beside it.
     pub load: Load,
     /// Output directory.
@@ -71,6 +82,29 @@ pub struct LatencySpec {
     pub realtime: RealtimePlan,
     /// Directory of the suspd, plant-emulator and echo-peer binaries.
     pub bin_dir: PathBuf,
+}
+
+/// How the stages take turns: each runs `slices` slices of `slice_s`, a slice of every
+/// stage before the next slice of any.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Slicing {
+    /// Slices a stage.
+    pub slices: u32,
+    /// Length of each, s.
+    pub slice_s: f64,
+}
+
+impl Slicing {
+    /// `duration_s` cut evenly into slices as near `slice_s` long as fit.
+    pub fn of(duration_s: f64, slice_s: f64) -> Slicing {
+        let slices = (duration_s / slice_s)
+            .round()
+            .clamp(1.0, f64::from(u32::MAX)) as u32;
+        Slicing {
+            slices,
+            slice_s: duration_s / f64::from(slices),
+        }
+    }
 }
 
 /// One stage's figures; each present where it applies.
@@ -156,6 +190,8 @@ pub struct LatencyReport {
     pub rate_hz: f64,
     /// Length of each stage, s.
     pub duration_s: f64,
+    /// How the stages took turns.
+    pub slicing: Slicing,
     /// Load beside the measurement.
     pub load: Load,
     /// `SCHED_FIFO` or `SCHED_OTHER`.
@@ -195,16 +231,6 @@ fn machine() -> Machine {
             .map(|s| s.trim().to_string())
             .unwrap_or_default(),
     }
-}
-
-fn round_trip(r: &RoundTripFigures) -> Option<Percentiles> {
-    (r.count > 0).then_some(Percentiles {
-        count: r.count,
-        p50_us: r.p50_us,
-        p99_us: r.p99_us,
-        p999_us: r.p999_us,
-        max_us: r.max_us,
-    })
 }
 
 fn present(p: Percentiles) -> Option<Percentiles> {
@@ -254,9 +280,13 @@ struct EchoStage {
     bus: String,
 }
 
-/// The emulator drives the echo peer for the stage's length; cyclictest beside them when
-/// given.
-fn echo_stage(spec: &LatencySpec, dir: &Path, cyclictest_bin: Option<&Path>) -> Result<EchoStage> {
+/// The emulator drives the echo peer for `seconds`; cyclictest beside them when given.
+fn echo_stage(
+    spec: &LatencySpec,
+    dir: &Path,
+    seconds: f64,
+    cyclictest_bin: Option<&Path>,
+) -> Result<EchoStage> {
     std::fs::create_dir_all(dir).map_err(io(format!("cannot create {}", dir.display())))?;
     let (peer_bus, emulator_bus, described) = hil_run::choose_bus(spec.bus.as_deref())?;
     let mut peer_cmd = Command::new(spec.bin_dir.join("echo-peer"));
@@ -284,8 +314,9 @@ fn echo_stage(spec: &LatencySpec, dir: &Path, cyclictest_bin: Option<&Path>) -> 
         }
         .into());
     }
-    let seconds = spec.duration_s.ceil() as u64;
+    let limit = Duration::from_secs_f64(seconds) + Duration::from_secs(60);
     let period_us = (1e6 / spec.rate_hz).round() as u64;
+    let loops = (seconds * spec.rate_hz).round().max(1.0) as u64;
     let cyclictest_run = match cyclictest_bin {
         Some(bin) => {
             let out = std::fs::File::create(dir.join("cyclictest.txt"))
@@ -293,7 +324,7 @@ fn echo_stage(spec: &LatencySpec, dir: &Path, cyclictest_bin: Option<&Path>) -> 
             let mut cmd = Command::new(bin);
             cmd.args(cyclictest::args(
                 period_us,
-                seconds,
+                loops,
                 spec.realtime.suspd_priority,
                 spec.realtime.cpu,
             ))
@@ -314,7 +345,7 @@ fn echo_stage(spec: &LatencySpec, dir: &Path, cyclictest_bin: Option<&Path>) -> 
         .stdout(Stdio::null())
         .stderr(log_file(dir, "emulator.log")?);
     let mut emulator = spawn(&mut emulator_cmd, "plant-emulator")?;
-    let status = wait_with_limit(&mut emulator.0, Duration::from_secs(seconds + 60))?;
+    let status = wait_with_limit(&mut emulator.0, limit)?;
     if !status.success() {
         return Err(HilError::Process {
             name: "plant-emulator",
@@ -328,7 +359,7 @@ fn echo_stage(spec: &LatencySpec, dir: &Path, cyclictest_bin: Option<&Path>) -> 
     wait_with_limit(&mut peer.0, Duration::from_secs(5))?;
     let cyclictest = match cyclictest_run {
         Some(mut run) => {
-            wait_with_limit(&mut run.0, Duration::from_secs(seconds + 30))?;
+            wait_with_limit(&mut run.0, limit)?;
             let text = std::fs::read_to_string(dir.join("cyclictest.txt"))
                 .map_err(io("cannot read cyclictest.txt"))?;
             Some(cyclictest::parse(&text)?)
@@ -343,14 +374,26 @@ fn echo_stage(spec: &LatencySpec, dir: &Path, cyclictest_bin: Option<&Path>) -> 
     })
 }
 
-fn suspd_stage(spec: &LatencySpec, dir: &Path, frame_triggered: bool) -> Result<Report> {
+/// What a slice of a suspd stage measured.
+struct SuspdSlice {
+    report: Report,
+    suspd: Summary,
+    emulator: RunSummary,
+}
+
+fn suspd_stage(
+    spec: &LatencySpec,
+    dir: &Path,
+    seconds: f64,
+    frame_triggered: bool,
+) -> Result<SuspdSlice> {
     let run = HilRun {
         measurements: "state".into(),
         controller: suspd::config::Config::default().daemon.controller,
         road: "paper-bumps".into(),
         speed: 20.0,
         seed: 1,
-        duration: Some(spec.duration_s),
+        duration: Some(seconds),
         rate_hz: Some(spec.rate_hz),
         lockstep: false,
         frame_triggered,
@@ -359,33 +402,106 @@ fn suspd_stage(spec: &LatencySpec, dir: &Path, frame_triggered: bool) -> Result<
         bin_dir: spec.bin_dir.clone(),
         realtime: spec.realtime.clone(),
     };
-    Ok(hil_run::run(
-        &run,
-        hil_run::choose_bus(spec.bus.as_deref())?,
-        |_| {},
-    )?)
+    let report = hil_run::run(&run, hil_run::choose_bus(spec.bus.as_deref())?, |_| {})?;
+    Ok(SuspdSlice {
+        report,
+        suspd: read_json(&dir.join("suspd.json"))?,
+        emulator: read_json(&dir.join("emulator.json"))?,
+    })
 }
 
-fn suspd_figures(report: &Report) -> (Stage, SuspdRun) {
-    let l = &report.latency;
+/// Buckets of separate slices as one distribution: its percentiles (none without samples)
+/// and its doubling bins.
+fn merged<'a>(
+    parts: impl IntoIterator<Item = &'a stats::Recorded>,
+) -> Result<(Option<Percentiles>, LogBins)> {
+    let h = stats::merged(parts)?;
+    Ok((present(percentiles(&h)), log_bins(&h)))
+}
+
+fn round_trip(emulators: &[&RunSummary]) -> Result<Option<Percentiles>> {
+    Ok(merged(emulators.iter().map(|e| &e.round_trip_recorded))?.0)
+}
+
+/// A suspd stage's slices as one run: latencies merged, faults summed, watchdog trips on
+/// the stage's time (each slice's after the slices before it), memory at its worst.
+fn suspd_merged(slices: &[SuspdSlice], slice_s: f64) -> Result<(Stage, SuspdRun, LatencyBins)> {
+    let of = |pick: fn(&Summary) -> &stats::Recorded| merged(slices.iter().map(|s| pick(&s.suspd)));
+    let (wake_up, wake_up_bins) = of(|s| &s.recorded.wake_up)?;
+    let (compute, _) = of(|s| &s.recorded.compute)?;
+    let (sensor_to_actuator, s2a_bins) = of(|s| &s.recorded.sensor_to_actuator)?;
+    let part = |pick: fn(&Summary) -> &stats::Recorded| -> Result<Percentiles> {
+        Ok(percentiles(&stats::merged(
+            slices.iter().map(|s| pick(&s.suspd)),
+        )?))
+    };
+    let compute_split = ComputeSplit {
+        receive: part(|s| &s.recorded.compute_split.receive)?,
+        law: part(|s| &s.recorded.compute_split.law)?,
+        encode: part(|s| &s.recorded.compute_split.encode)?,
+        send: part(|s| &s.recorded.compute_split.send)?,
+    };
+    let emulators: Vec<&RunSummary> = slices.iter().map(|s| &s.emulator).collect();
     let stage = Stage {
-        wake_up: present(l.wake_up),
-        compute: present(l.compute),
-        sensor_to_actuator: present(l.sensor_to_actuator),
-        round_trip: round_trip(&l.emulator_round_trip),
+        wake_up,
+        compute,
+        sensor_to_actuator,
+        round_trip: round_trip(&emulators)?,
     };
+    let cycles: u64 = slices.iter().map(|s| s.suspd.cycles).sum();
+    let allocations: Option<u64> = slices
+        .iter()
+        .map(|s| s.report.memory.control_thread_allocations)
+        .sum();
     let run = SuspdRun {
-        overruns: report.faults.overruns,
-        failsafe_entries: report.faults.failsafe_entries,
-        watchdog_trips_s: report.faults.watchdog_trips_s.clone(),
-        compute_split: l.compute_split.clone(),
-        memory: report.memory,
+        overruns: slices.iter().map(|s| s.report.faults.overruns).sum(),
+        failsafe_entries: slices
+            .iter()
+            .map(|s| s.report.faults.failsafe_entries)
+            .sum(),
+        watchdog_trips_s: slices
+            .iter()
+            .enumerate()
+            .flat_map(|(k, s)| {
+                let before = k as f64 * slice_s;
+                s.report
+                    .faults
+                    .watchdog_trips_s
+                    .iter()
+                    .map(move |t| t + before)
+            })
+            .collect(),
+        compute_split,
+        memory: Memory {
+            peak_rss_bytes: slices
+                .iter()
+                .filter_map(|s| s.report.memory.peak_rss_bytes)
+                .max(),
+            control_thread_allocations: allocations,
+            allocations_per_cycle: allocations.map(|n| n as f64 / cycles.max(1) as f64),
+        },
     };
-    (stage, run)
+    Ok((
+        stage,
+        run,
+        LatencyBins {
+            wake_up: wake_up_bins,
+            sensor_to_actuator: s2a_bins,
+        },
+    ))
+}
+
+/// Every slice of the four stages.
+#[derive(Default)]
+struct Slices {
+    cyclictest: Vec<EchoStage>,
+    echo: Vec<EchoStage>,
+    triggered: Vec<SuspdSlice>,
+    fixed: Vec<SuspdSlice>,
 }
 
 /// Runs the four stages and writes `latency.json`, `latency.md` and the histograms;
-/// `say` hears a line as each stage starts.
+/// `say` hears a line as each slice starts.
 pub fn run(spec: &LatencySpec, mut say: impl FnMut(&str)) -> Result<LatencyReport> {
     if !(spec.rate_hz.is_finite() && spec.rate_hz > 0.0 && spec.rate_hz <= 1000.0) {
         return Err(LatencyError::Usage(format!(
@@ -399,6 +515,13 @@ pub fn run(spec: &LatencySpec, mut say: impl FnMut(&str)) -> Result<LatencyRepor
             spec.duration_s
         )));
     }
+    if !(spec.slice_s.is_finite() && spec.slice_s >= 1.0) {
+        return Err(LatencyError::Usage(format!(
+            "--slice {} must be at least 1 s (each slice starts its processes afresh)",
+            spec.slice_s
+        )));
+    }
+    let slicing = Slicing::of(spec.duration_s, spec.slice_s);
     let out = &spec.out;
     std::fs::create_dir_all(out).map_err(io(format!("cannot create {}", out.display())))?;
     let cyclictest_bin = tools::ensure("cyclictest", "rt-tests")?;
@@ -406,49 +529,85 @@ pub fn run(spec: &LatencySpec, mut say: impl FnMut(&str)) -> Result<LatencyRepor
     if spec.load == Load::Cpu {
         say("CPU hog: stress-ng --cpu 0 (every core), default scheduler, for all stages");
     }
-    let mut stages = Stages::default();
-    let mut bins: Vec<(&str, &str, LogBins)> = Vec::new();
-
-    say("1/4 cyclictest, beside the emulator driving the echo peer");
-    let first = echo_stage(spec, &out.join("cyclictest"), Some(&cyclictest_bin))?;
-    if let Some(c) = &first.cyclictest {
-        stages.cyclictest.wake_up = Some(c.wake_up);
-        bins.push(("cyclictest", "wake-up", c.bins.clone()));
+    say(&format!(
+        "four stages in turn, {} slices of {:.2} s each: cyclictest beside the emulator driving the echo peer; the echo peer in suspd's place; suspd frame-triggered; suspd at its fixed rate",
+        slicing.slices, slicing.slice_s
+    ));
+    let mut slices = Slices::default();
+    let seconds = slicing.slice_s;
+    for k in 1..=slicing.slices {
+        say(&format!("slice {k}/{}", slicing.slices));
+        let name = k.to_string();
+        slices.cyclictest.push(echo_stage(
+            spec,
+            &out.join("cyclictest").join(&name),
+            seconds,
+            Some(&cyclictest_bin),
+        )?);
+        slices.echo.push(echo_stage(
+            spec,
+            &out.join("echo").join(&name),
+            seconds,
+            None,
+        )?);
+        slices.triggered.push(suspd_stage(
+            spec,
+            &out.join("suspd_triggered").join(&name),
+            seconds,
+            true,
+        )?);
+        slices.fixed.push(suspd_stage(
+            spec,
+            &out.join("suspd_fixed").join(&name),
+            seconds,
+            false,
+        )?);
     }
 
-    say("2/4 the echo peer in suspd's place");
-    let echo = echo_stage(spec, &out.join("echo"), None)?;
-    stages.echo.sensor_to_actuator = present(echo.echo.sensor_to_actuator);
-    stages.echo.round_trip = round_trip(&echo.emulator.round_trip);
-    bins.push((
-        "echo",
-        "sensor-to-actuator",
-        echo.echo.sensor_to_actuator_bins.clone(),
-    ));
+    let mut stages = Stages::default();
+    let mut bins: Vec<(&str, &str, LogBins)> = Vec::new();
+    if let Some(c) = cyclictest::merged(
+        slices
+            .cyclictest
+            .iter()
+            .filter_map(|s| s.cyclictest.as_ref()),
+    ) {
+        stages.cyclictest.wake_up = present(c.wake_up);
+        bins.push(("cyclictest", "wake-up", c.bins));
+    }
+    let (echo_s2a, echo_bins) = merged(
+        slices
+            .echo
+            .iter()
+            .map(|s| &s.echo.sensor_to_actuator_recorded),
+    )?;
+    stages.echo.sensor_to_actuator = echo_s2a;
+    stages.echo.round_trip =
+        round_trip(&slices.echo.iter().map(|s| &s.emulator).collect::<Vec<_>>())?;
+    bins.push(("echo", "sensor-to-actuator", echo_bins));
 
     let mut suspd = BTreeMap::new();
-    say("3/4 suspd, frame-triggered");
-    let triggered = suspd_stage(spec, &out.join("suspd_triggered"), true)?;
-    let (stage, run) = suspd_figures(&triggered);
+    let (stage, run, triggered_bins) = suspd_merged(&slices.triggered, seconds)?;
     stages.suspd_triggered = stage;
     suspd.insert("suspd_triggered".to_string(), run);
     bins.push((
         "suspd_triggered",
         "sensor-to-actuator",
-        triggered.latency.bins.sensor_to_actuator.clone(),
+        triggered_bins.sensor_to_actuator,
     ));
-
-    say("4/4 suspd at its fixed rate");
-    let fixed = suspd_stage(spec, &out.join("suspd_fixed"), false)?;
-    let (stage, run) = suspd_figures(&fixed);
+    let (stage, run, fixed_bins) = suspd_merged(&slices.fixed, seconds)?;
     stages.suspd_fixed = stage;
     suspd.insert("suspd_fixed".to_string(), run);
-    bins.push(("suspd_fixed", "wake-up", fixed.latency.bins.wake_up.clone()));
+    bins.push(("suspd_fixed", "wake-up", fixed_bins.wake_up));
     bins.push((
         "suspd_fixed",
         "sensor-to-actuator",
-        fixed.latency.bins.sensor_to_actuator.clone(),
+        fixed_bins.sensor_to_actuator,
     ));
+    let bus = slices
+        .echo
+        .first()
+        .map_or_else(String::new, |s| s.bus.clone());
 
     let p99 = |s: &Option<Percentiles>| s.map(|p| p.p99_us);
     let ratio = match (
@@ -462,9 +621,10 @@ pub fn run(spec: &LatencySpec, mut say: impl FnMut(&str)) -> Result<LatencyRepor
         |a: &Option<Percentiles>, b: &Option<Percentiles>| p99(a).zip(p99(b)).map(|(a, b)| a - b);
     let report = LatencyReport {
         machine: machine(),
-        bus: echo.bus,
+        bus,
         rate_hz: spec.rate_hz,
         duration_s: spec.duration_s,
+        slicing,
         load: spec.load,
         policy: if spec.realtime.suspd_priority.is_some() {
             "SCHED_FIFO"

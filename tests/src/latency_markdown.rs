@@ -33,13 +33,15 @@ pub fn markdown(r: &LatencyReport) -> String {
     let _ = writeln!(out, "# Latency: cyclictest, echo peer and suspd\n");
     let _ = writeln!(
         out,
-        "{} ({} CPUs), kernel {}; bus: {}; {} Hz; {} s a stage; load: {:?}; {} priority {} (emulator {}); pinned to CPU {}.\n",
+        "{} ({} CPUs), kernel {}; bus: {}; {} Hz; {} s a stage, the stages taking turns in {} slices of {:.2} s; load: {:?}; {} priority {} (emulator {}); pinned to CPU {}.\n",
         r.machine.cpu,
         r.machine.cpus,
         r.machine.kernel,
         r.bus,
         r.rate_hz,
         r.duration_s,
+        r.slicing.slices,
+        r.slicing.slice_s,
         r.load,
         r.policy,
         r.priority.map_or_else(|| "-".into(), |p| p.to_string()),

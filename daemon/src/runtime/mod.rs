@@ -36,7 +36,10 @@ use crate::frames::{FaultKind, Verdict};
 use crate::laws;
 use receive::{receive_loop, BusReader, Stamped};
 use schedule::{Clock, Monotonic, Schedule};
-use stats::{log_bins, percentiles, record, ComputeSplit, LogBins, LoopStats, Percentiles};
+use stats::{
+    log_bins, percentiles, record, recorded, ComputeSplit, LogBins, LoopStats, Percentiles,
+    Recorded,
+};
 
 /// Why the daemon could not run.
 #[derive(Debug, thiserror::Error)]
@@ -101,6 +104,8 @@ pub struct Summary {
     pub sensor_to_actuator: Percentiles,
     /// Wake-up and sensor-to-actuator in doubling bins, for histograms.
     pub bins: LatencyBins,
+    /// Every latency's buckets, so separate runs merge.
+    pub recorded: RecordedLatency,
     /// Missed deadlines.
     pub overruns: u64,
     /// Entries into failsafe.
@@ -127,6 +132,19 @@ pub struct LatencyBins {
     pub wake_up: LogBins,
     /// RX timestamp to commands written.
     pub sensor_to_actuator: LogBins,
+}
+
+/// A run's latencies bucket by bucket ([`stats::Recorded`]).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct RecordedLatency {
+    /// Loop wake-up minus deadline.
+    pub wake_up: Recorded,
+    /// Cycle start to commands written.
+    pub compute: Recorded,
+    /// The compute time by part.
+    pub compute_split: ComputeSplit<Recorded>,
+    /// RX timestamp to commands written.
+    pub sensor_to_actuator: Recorded,
 }
 
 /// The real-time settings of a run.
@@ -433,6 +451,12 @@ pub fn run(
             sensor_to_actuator: log_bins(&stats.sensor_to_actuator),
         },
         sensor_to_actuator: percentiles(&stats.sensor_to_actuator),
+        recorded: RecordedLatency {
+            wake_up: recorded(&stats.wake),
+            compute: recorded(&stats.compute),
+            compute_split: stats.split.recorded(),
+            sensor_to_actuator: recorded(&stats.sensor_to_actuator),
+        },
         overruns: stats.overruns,
         failsafe_entries: core.failsafe_entries(),
         faults,

@@ -1,6 +1,6 @@
 //! Loop statistics in HDR histograms, nanoseconds, recorded without allocating.
 
-use hdrhistogram::Histogram;
+use hdrhistogram::{Counter, Histogram};
 use serde::{Deserialize, Serialize};
 
 /// One latency figure.
@@ -74,7 +74,7 @@ pub struct LogBins {
 }
 
 /// The histogram in doubling bins from 1 µs up to its largest value.
-pub fn log_bins(h: &Histogram<u32>) -> LogBins {
+pub fn log_bins<T: Counter>(h: &Histogram<T>) -> LogBins {
     let mut bins = LogBins {
         upper_us: Vec::new(),
         counts: Vec::new(),
@@ -114,6 +114,16 @@ impl ComputeSplit<Histogram<u32>> {
             send: percentiles(&self.send),
         }
     }
+
+    /// The buckets of each part.
+    pub fn recorded(&self) -> ComputeSplit<Recorded> {
+        ComputeSplit {
+            receive: recorded(&self.receive),
+            law: recorded(&self.law),
+            encode: recorded(&self.encode),
+            send: recorded(&self.send),
+        }
+    }
 }
 
 /// Records a value, saturating into the histogram's range.
@@ -122,7 +132,7 @@ pub fn record(h: &mut Histogram<u32>, ns: u64) {
 }
 
 /// The percentiles of a histogram.
-pub fn percentiles(h: &Histogram<u32>) -> Percentiles {
+pub fn percentiles<T: Counter>(h: &Histogram<T>) -> Percentiles {
     let us = |v: u64| v as f64 / 1000.0;
     Percentiles {
         count: h.len(),
@@ -130,5 +140,62 @@ pub fn percentiles(h: &Histogram<u32>) -> Percentiles {
         p99_us: us(h.value_at_quantile(0.99)),
         p999_us: us(h.value_at_quantile(0.999)),
         max_us: us(h.max()),
+    }
+}
+
+/// A histogram's non-empty buckets as (the bucket's highest value, ns; samples): what
+/// separate runs write so their histograms merge into one without loss.
+pub type Recorded = Vec<(u64, u64)>;
+
+/// The buckets of a histogram.
+pub fn recorded<T: Counter>(h: &Histogram<T>) -> Recorded {
+    h.iter_recorded()
+        .map(|v| {
+            (
+                h.highest_equivalent(v.value_iterated_to()),
+                v.count_at_value().as_u64(),
+            )
+        })
+        .collect()
+}
+
+/// Separate runs' buckets in one histogram, ns, at the precision they were recorded with.
+pub fn merged<'a>(
+    parts: impl IntoIterator<Item = &'a Recorded>,
+) -> Result<Histogram<u64>, hdrhistogram::CreationError> {
+    let mut h = Histogram::<u64>::new(3)?;
+    for (value, count) in parts.into_iter().flatten() {
+        // Auto-resizing: a value too large for the buckets so far widens them.
+        let _ = h.record_n((*value).max(1), *count);
+    }
+    Ok(h)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn runs_merged_from_their_buckets_give_the_percentiles_of_one_run_over_all_samples() {
+        let mut whole = histogram().expect("bounds are valid");
+        let mut parts = [
+            histogram().expect("bounds are valid"),
+            histogram().expect("bounds are valid"),
+        ];
+        for i in 0..20_000u64 {
+            // Two runs of different shape: the second has the long tail.
+            let ns = if i % 2 == 0 {
+                5_000 + i
+            } else {
+                40_000 + 37 * i
+            };
+            record(&mut whole, ns);
+            record(&mut parts[(i % 2) as usize], ns);
+        }
+        let merged = merged(parts.iter().map(recorded).collect::<Vec<_>>().iter())
+            .expect("3 significant digits are valid");
+        assert_eq!(percentiles(&merged), percentiles(&whole));
+        assert_eq!(log_bins(&merged), log_bins(&whole));
+        assert_ne!(percentiles(&parts[0]).p99_us, percentiles(&whole).p99_us);
     }
 }

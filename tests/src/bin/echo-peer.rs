@@ -13,7 +13,7 @@ use canbus::BusSpec;
 use clap::Parser;
 use hil::echo::EchoSummary;
 use suspd::frames::CommandEncoder;
-use suspd::runtime::stats::{histogram, log_bins, percentiles, record};
+use suspd::runtime::stats::{histogram, log_bins, percentiles, record, recorded};
 use suspd::Command;
 use suspension_dbc::{FrameGroup, Message};
 
@@ -107,6 +107,7 @@ fn try_main() -> Result<()> {
         sets_answered: answered,
         sensor_to_actuator: percentiles(&latency),
         sensor_to_actuator_bins: log_bins(&latency),
+        sensor_to_actuator_recorded: recorded(&latency),
     };
     let json = serde_json::to_string_pretty(&summary)? + "\n";
     match &cli.stats {

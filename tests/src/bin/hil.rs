@@ -105,6 +105,11 @@ struct LatencyArgs {
     /// Length of each of the four stages, s.
     #[arg(long, default_value_t = 10.0)]
     duration: f64,
+    /// The stages take turns in slices of about this many seconds (a slice of each, then
+    /// the next), so all four sample the same stretches of a shared machine's time; each
+    /// stage's figures merge its slices. At least 1.
+    #[arg(long, default_value_t = 2.0)]
+    slice: f64,
     /// `cpu`: a CPU hog (stress-ng) on every core at the default scheduler throughout.
     #[arg(long, value_enum, default_value_t = Load::Off)]
     load: Load,
@@ -413,6 +418,7 @@ fn latency(args: &LatencyArgs) -> Result<()> {
         bus: args.bus.clone(),
         rate_hz: args.rate,
         duration_s: args.duration,
+        slice_s: args.slice,
         load: args.load,
         out: args.out.clone(),
         realtime: if args.no_rt {

@@ -7,14 +7,15 @@ use std::path::{Path, PathBuf};
 use hil::hil_run::sibling_binaries;
 use hil::realtime::RealtimePlan;
 
-/// `hil latency`'s short form: 2 s a stage at 500 Hz on `bus`, the default real-time plan,
-/// into `out`; returns the checked JSON.
+/// `hil latency`'s short form: 2 s a stage in two 1 s slices at 500 Hz on `bus`, the
+/// default real-time plan, into `out`; returns the checked JSON.
 pub fn run_short_form(bus: &str, out: PathBuf) -> serde_json::Value {
     let _ = std::fs::remove_dir_all(&out);
     let spec = hil::latency::LatencySpec {
         bus: Some(bus.into()),
         rate_hz: 500.0,
         duration_s: 2.0,
+        slice_s: 1.0,
         load: hil::load::Load::Off,
         out: out.clone(),
         realtime: RealtimePlan::where_permitted(),
@@ -24,7 +25,13 @@ pub fn run_short_form(bus: &str, out: PathBuf) -> serde_json::Value {
     if let Ok(markdown) = std::fs::read_to_string(out.join("latency.md")) {
         eprintln!("{markdown}");
     }
-    check_latency_output(&out, 500.0)
+    let json = check_latency_output(&out, 500.0);
+    assert_eq!(
+        json["slicing"]["slices"].as_u64(),
+        Some(2),
+        "two 1 s slices"
+    );
+    json
 }
 
 fn figures(stage: &serde_json::Value, name: &str, figure: &str) {
@@ -45,6 +52,21 @@ fn figures(stage: &serde_json::Value, name: &str, figure: &str) {
         p50 <= p99 && p99 <= p999 && p999 <= max,
         "{name}.{figure}: percentiles out of order: {f}"
     );
+}
+
+/// The sensor-to-actuator samples one slice of a stage wrote.
+fn slice_count(dir: &Path, stage: &str) -> u64 {
+    let file = if stage == "echo" {
+        "echo.json"
+    } else {
+        "suspd.json"
+    };
+    let text = std::fs::read_to_string(dir.join(file))
+        .unwrap_or_else(|e| panic!("{}: {e}", dir.join(file).display()));
+    let json: serde_json::Value = serde_json::from_str(&text).expect("a slice's summary parses");
+    json["sensor_to_actuator"]["count"]
+        .as_u64()
+        .unwrap_or_else(|| panic!("{}: no sensor_to_actuator.count", dir.display()))
 }
 
 /// Checks `dir/latency.json` and the files beside it; returns the JSON.
@@ -81,6 +103,19 @@ pub fn check_latency_output(dir: &Path, rate_hz: f64) -> serde_json::Value {
     assert!(json["machine"]["cpus"].as_u64().unwrap_or(0) > 0);
     assert!(json["bus"].is_string());
     assert_eq!(json["rate_hz"].as_f64(), Some(rate_hz));
+    let slices = json["slicing"]["slices"].as_u64().expect("slicing.slices");
+    assert!(json["slicing"]["slice_s"].as_f64().is_some_and(|s| s > 0.0));
+    // Each stage's slices merged: every slice's samples are in the stage's count.
+    for stage in ["echo", "suspd_fixed"] {
+        let in_slices: u64 = (1..=slices)
+            .map(|k| slice_count(&dir.join(stage).join(k.to_string()), stage))
+            .sum();
+        assert_eq!(
+            stages[stage]["sensor_to_actuator"]["count"].as_u64(),
+            Some(in_slices),
+            "{stage}: merged count against its {slices} slices"
+        );
+    }
     let policy = json["policy"].as_str().expect("policy");
     assert_eq!(
         policy == "SCHED_FIFO",

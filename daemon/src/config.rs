@@ -28,6 +28,16 @@ pub enum Measurements {
     Sensor,
 }
 
+impl Measurements {
+    /// Its name in a config file and on the command line.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Measurements::State => "state",
+            Measurements::Sensor => "sensor",
+        }
+    }
+}
+
 /// `[daemon]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]

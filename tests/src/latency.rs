@@ -491,6 +491,40 @@ fn suspd_merged(slices: &[SuspdSlice], slice_s: f64) -> Result<(Stage, SuspdRun,
     ))
 }
 
+/// The four stages.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum StageKind {
+    Cyclictest,
+    Echo,
+    SuspdTriggered,
+    SuspdFixed,
+}
+
+impl StageKind {
+    /// Its key in `latency.json` and its directory.
+    fn name(self) -> &'static str {
+        match self {
+            StageKind::Cyclictest => "cyclictest",
+            StageKind::Echo => "echo",
+            StageKind::SuspdTriggered => "suspd_triggered",
+            StageKind::SuspdFixed => "suspd_fixed",
+        }
+    }
+}
+
+/// The order of the stages in slice `k` (from 1): the two each comparison pairs
+/// (cyclictest with suspd_fixed, the echo peer with suspd_triggered) run back to back, and
+/// which of a pair goes first alternates from slice to slice, so a drift of the machine's
+/// latency across a slice favours neither.
+fn turn(k: u32) -> [StageKind; 4] {
+    use StageKind::*;
+    if k % 2 == 1 {
+        [Cyclictest, SuspdFixed, Echo, SuspdTriggered]
+    } else {
+        [SuspdFixed, Cyclictest, SuspdTriggered, Echo]
+    }
+}
+
 /// Every slice of the four stages.
 #[derive(Default)]
 struct Slices {
@@ -538,30 +572,23 @@ pub fn run(spec: &LatencySpec, mut say: impl FnMut(&str)) -> Result<LatencyRepor
     for k in 1..=slicing.slices {
         say(&format!("slice {k}/{}", slicing.slices));
         let name = k.to_string();
-        slices.cyclictest.push(echo_stage(
-            spec,
-            &out.join("cyclictest").join(&name),
-            seconds,
-            Some(&cyclictest_bin),
-        )?);
-        slices.echo.push(echo_stage(
-            spec,
-            &out.join("echo").join(&name),
-            seconds,
-            None,
-        )?);
-        slices.triggered.push(suspd_stage(
-            spec,
-            &out.join("suspd_triggered").join(&name),
-            seconds,
-            true,
-        )?);
-        slices.fixed.push(suspd_stage(
-            spec,
-            &out.join("suspd_fixed").join(&name),
-            seconds,
-            false,
-        )?);
+        for stage in turn(k) {
+            let dir = out.join(stage.name()).join(&name);
+            match stage {
+                StageKind::Cyclictest => {
+                    slices
+                        .cyclictest
+                        .push(echo_stage(spec, &dir, seconds, Some(&cyclictest_bin))?)
+                }
+                StageKind::Echo => slices.echo.push(echo_stage(spec, &dir, seconds, None)?),
+                StageKind::SuspdTriggered => slices
+                    .triggered
+                    .push(suspd_stage(spec, &dir, seconds, true)?),
+                StageKind::SuspdFixed => {
+                    slices.fixed.push(suspd_stage(spec, &dir, seconds, false)?)
+                }
+            }
+        }
     }
 
     let mut stages = Stages::default();
@@ -683,4 +710,62 @@ fn write(dir: &Path, name: &str, text: &str) -> Result<()> {
     let path = dir.join(name);
     std::fs::write(&path, text).map_err(io(format!("cannot write {}", path.display())))?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_slice_runs_every_stage_once_with_each_compared_pair_back_to_back_and_alternating() {
+        let pairs = [
+            (StageKind::Cyclictest, StageKind::SuspdFixed),
+            (StageKind::Echo, StageKind::SuspdTriggered),
+        ];
+        let first_of_pair = |k: u32, (a, b): (StageKind, StageKind)| {
+            let order = turn(k);
+            let at = |s: StageKind| order.iter().position(|o| *o == s);
+            let (a_at, b_at) = (at(a).expect("every stage"), at(b).expect("every stage"));
+            assert_eq!(a_at.abs_diff(b_at), 1, "slice {k}: {order:?}");
+            if a_at < b_at {
+                a
+            } else {
+                b
+            }
+        };
+        for k in 1..=6 {
+            for pair in pairs {
+                assert_ne!(
+                    first_of_pair(k, pair),
+                    first_of_pair(k + 1, pair),
+                    "slice {k}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_stage_is_cut_into_even_slices_near_the_length_asked() {
+        assert_eq!(
+            Slicing::of(10.0, 1.0),
+            Slicing {
+                slices: 10,
+                slice_s: 1.0
+            }
+        );
+        assert_eq!(
+            Slicing::of(10.0, 3.0),
+            Slicing {
+                slices: 3,
+                slice_s: 10.0 / 3.0
+            }
+        );
+        assert_eq!(
+            Slicing::of(2.0, 5.0),
+            Slicing {
+                slices: 1,
+                slice_s: 2.0
+            }
+        );
+    }
 }

@@ -84,6 +84,11 @@ fn the_laws_file_carries_the_best_gains_and_nothing_else() {
         text.contains("[skyhook]") && !text.contains("[lqr]"),
         "{text}"
     );
+    // The header says how to make it again.
+    assert!(
+        text.contains("--law skyhook --set test") && text.contains("(state measurements)"),
+        "{text}"
+    );
 }
 
 #[test]

@@ -108,7 +108,7 @@ struct LatencyArgs {
     /// The stages take turns in slices of about this many seconds (a slice of each, then
     /// the next), so all four sample the same stretches of a shared machine's time; each
     /// stage's figures merge its slices. At least 1.
-    #[arg(long, default_value_t = 2.0)]
+    #[arg(long, default_value_t = 1.0)]
     slice: f64,
     /// `cpu`: a CPU hog (stress-ng) on every core at the default scheduler throughout.
     #[arg(long, value_enum, default_value_t = Load::Off)]

@@ -282,19 +282,13 @@ pub fn laws_toml(record: &TuneRecord) -> Result<String, TuneError> {
         "# {} gains from `hil tune --law {} --set {} --budget {} --starts {} --seed {}`,\n# objective {:.6} on {} cases ({} measurements).\n{body}",
         record.spec.law,
         record.spec.law,
-        serde_json::to_value(record.spec.set)
-            .ok()
-            .and_then(|v| v.as_str().map(String::from))
-            .unwrap_or_default(),
+        record.spec.set.as_str(),
         record.spec.budget,
         record.spec.starts,
         record.spec.seed,
         best.objective,
         record.cases.len(),
-        serde_json::to_value(record.spec.measurements)
-            .ok()
-            .and_then(|v| v.as_str().map(String::from))
-            .unwrap_or_default(),
+        record.spec.measurements.as_str(),
     ))
 }
 

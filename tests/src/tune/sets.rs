@@ -96,6 +96,14 @@ pub enum TuningSet {
 }
 
 impl TuningSet {
+    /// Its name on the command line and in a record.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            TuningSet::Train => "train",
+            TuningSet::Test => "test",
+        }
+    }
+
     /// Its cases.
     pub fn cases(self) -> Vec<Case> {
         match self {

@@ -103,7 +103,7 @@ struct LatencyArgs {
     #[arg(long, default_value_t = 500.0)]
     rate: f64,
     /// Length of each of the four stages, s.
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 30.0)]
     duration: f64,
     /// The stages take turns in slices of about this many seconds (a slice of each, then
     /// the next), so all four sample the same stretches of a shared machine's time; each

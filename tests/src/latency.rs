@@ -564,7 +564,7 @@ pub fn run(spec: &LatencySpec, mut say: impl FnMut(&str)) -> Result<LatencyRepor
         say("CPU hog: stress-ng --cpu 0 (every core), default scheduler, for all stages");
     }
     say(&format!(
-        "four stages in turn, {} slices of {:.2} s each: cyclictest beside the emulator driving the echo peer; the echo peer in suspd's place; suspd frame-triggered; suspd at its fixed rate",
+        "four stages taking turns, {} slices of {:.2} s each: cyclictest (beside the emulator driving the echo peer) and suspd at its fixed rate back to back, then the echo peer and suspd frame-triggered, the first of each pair alternating",
         slicing.slices, slicing.slice_s
     ));
     let mut slices = Slices::default();

@@ -104,25 +104,27 @@ pub struct ComputeSplit<T> {
     pub send: T,
 }
 
+impl<T> ComputeSplit<T> {
+    /// Each part through `f`.
+    pub fn map<U>(&self, mut f: impl FnMut(&T) -> U) -> ComputeSplit<U> {
+        ComputeSplit {
+            receive: f(&self.receive),
+            law: f(&self.law),
+            encode: f(&self.encode),
+            send: f(&self.send),
+        }
+    }
+}
+
 impl ComputeSplit<Histogram<u32>> {
     /// The percentiles of each part.
     pub fn percentiles(&self) -> ComputeSplit<Percentiles> {
-        ComputeSplit {
-            receive: percentiles(&self.receive),
-            law: percentiles(&self.law),
-            encode: percentiles(&self.encode),
-            send: percentiles(&self.send),
-        }
+        self.map(percentiles)
     }
 
     /// The buckets of each part.
     pub fn recorded(&self) -> ComputeSplit<Recorded> {
-        ComputeSplit {
-            receive: recorded(&self.receive),
-            law: recorded(&self.law),
-            encode: recorded(&self.encode),
-            send: recorded(&self.send),
-        }
+        self.map(recorded)
     }
 }
 

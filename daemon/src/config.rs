@@ -246,6 +246,19 @@ impl Config {
                 },
             }
         })?;
+        // The strict parse above names the line of a bad key; the laws it read fill what the
+        // file leaves out with untuned values, so they are read again over the shipped gains.
+        let mut config = config;
+        let mut table: toml::Table = toml::from_str(text).map_err(|e| ConfigError::Parse {
+            origin: origin.into(),
+            message: e.message().to_string(),
+        })?;
+        if let Some(toml::Value::Table(laws)) = table.remove("laws") {
+            config.laws = LawConfig::from_toml_table(laws).map_err(|e| ConfigError::Parse {
+                origin: origin.into(),
+                message: format!("[laws]: {e}"),
+            })?;
+        }
         Ok(config)
     }
 

@@ -5,7 +5,7 @@
 
 use hil::tune::sets::{self, TuningSet};
 use hil::tune::space::Space;
-use hil::tune::{laws_toml, merge, tune, Shard, TuneSpec};
+use hil::tune::{laws_toml, merge, tune, Shard, TuneRecord, TuneSpec};
 use plant_emulator::road::RoadSpec;
 use suspd::config::Measurements;
 use suspd::laws::{LawConfig, LawName};
@@ -68,7 +68,7 @@ fn the_laws_file_carries_the_best_gains_and_nothing_else() {
     let spec = spec(LawName::Skyhook, Measurements::State);
     let record = tune(&spec, None, |_, _, _| {}).unwrap();
     let text = laws_toml(&record).unwrap();
-    let loaded: LawConfig = toml::from_str(&text).unwrap();
+    let loaded = LawConfig::from_toml_table(toml::from_str(&text).unwrap()).unwrap();
     let space = Space::of(LawName::Skyhook).unwrap();
     let best = record.best.unwrap();
     for ((name, got), (_, want)) in space.values(&loaded).iter().zip(&best.gains) {
@@ -153,5 +153,81 @@ fn every_law_with_gains_has_a_space_whose_centre_builds() {
         }
         suspd::laws::build(law, &centre, &suspd::Vehicle::default(), 0.002)
             .unwrap_or_else(|e| panic!("{law}: {e}"));
+    }
+}
+
+/// Every shipped gains file is what `hil tune` wrote from its record beside it, and that
+/// record is a tuning on the training set.
+#[test]
+fn every_shipped_gains_file_is_hil_tune_output_on_the_training_set() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../daemon/gains");
+    let training: Vec<String> = sets::training().iter().map(sets::Case::label).collect();
+    for (law, text) in suspd::laws::shipped::FILES {
+        let json = std::fs::read_to_string(dir.join(format!("{law}.json"))).unwrap();
+        let record: TuneRecord = serde_json::from_str(&json).unwrap();
+        assert_eq!(record.spec.law.as_str(), law);
+        assert_eq!(record.spec.set, TuningSet::Train, "{law}");
+        assert_eq!(record.spec.measurements, Measurements::Sensor, "{law}");
+        assert_eq!(record.shard, None, "{law}");
+        assert_eq!(record.cases, training, "{law}");
+        assert_eq!(laws_toml(&record).unwrap(), text, "{law}");
+        let best = record.best.as_ref().unwrap();
+        eprintln!(
+            "{law}: objective {:.4}, budget {}, {} starts",
+            best.objective, record.spec.budget, record.spec.starts
+        );
+        assert!(best.objective.is_finite(), "{law}");
+    }
+}
+
+#[test]
+fn drives_are_classed_training_validation_or_other() {
+    use plant_emulator::CarParams;
+    use sets::{classify, CarChange, RoadSet};
+    let car = |change: CarChange| {
+        let mut car = CarParams::default();
+        change.apply(&mut car);
+        car
+    };
+    let road = |s: &str| s.parse::<RoadSpec>().unwrap();
+    let nominal = car(CarChange::Nominal);
+    for (road_name, speed, seed, duration, car, set) in [
+        ("paper-bumps", 20.0, 1, 24.0, &nominal, RoadSet::Validation),
+        // A deterministic road does not depend on its seed.
+        ("paper-bumps", 20.0, 9, 24.0, &nominal, RoadSet::Validation),
+        (
+            "paper-bumps",
+            20.0,
+            1,
+            24.0,
+            &car(CarChange::BodyMass(1.3)),
+            RoadSet::Validation,
+        ),
+        (
+            "paper-bumps",
+            20.0,
+            1,
+            24.0,
+            &car(CarChange::BodyMass(1.2)),
+            RoadSet::Training,
+        ),
+        ("iso8608:C", 10.0, 1, 60.0, &nominal, RoadSet::Training),
+        ("iso8608:C", 20.0, 101, 60.0, &nominal, RoadSet::Validation),
+        ("iso8608:C", 20.0, 7, 60.0, &nominal, RoadSet::Other),
+        ("paper-bumps", 25.0, 1, 24.0, &nominal, RoadSet::Other),
+        (
+            "paper-bumps",
+            20.0,
+            1,
+            24.0,
+            &car(CarChange::Springs(0.8)),
+            RoadSet::Other,
+        ),
+    ] {
+        assert_eq!(
+            classify(&road(road_name), speed, seed, duration, car),
+            set,
+            "{road_name} {speed} m/s seed {seed}"
+        );
     }
 }

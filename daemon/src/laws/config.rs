@@ -1,11 +1,13 @@
-//! Gains and structure of every law, with documented defaults. All channel arrays are in
-//! the order heave, pitch, roll, seat.
+//! Gains and structure of every law. Each table's `Default` is its untuned value, derived
+//! from the default car where it can be; the shipped gains lay `hil tune`'s output over
+//! them ([`super::shipped`]). All channel arrays are in the order heave, pitch, roll, seat.
 
 use serde::{Deserialize, Serialize};
 
-/// Every law's settings.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+/// Every law's settings. [`Default`] is the shipped gains ([`super::shipped`]); a file's
+/// `[laws]` tables are read with [`LawConfig::from_toml_table`], over the shipped gains.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default = "LawConfig::untuned")]
 pub struct LawConfig {
     /// Clipped continuous skyhook on variable dampers.
     pub semi_active: SemiActiveConfig,
@@ -21,6 +23,33 @@ pub struct LawConfig {
     pub anfsmc: AnfsmcConfig,
     /// ANFSMC-EQ: the same network on top of an equivalent control.
     pub anfsmc_eq: AnfsmcEqConfig,
+}
+
+impl Default for LawConfig {
+    fn default() -> Self {
+        super::shipped::shipped().clone()
+    }
+}
+
+impl LawConfig {
+    /// Every law's values before tuning: what `hil tune` starts from and what a law without
+    /// a shipped tuning runs.
+    pub fn untuned() -> Self {
+        LawConfig {
+            semi_active: SemiActiveConfig::default(),
+            skyhook: SkyhookConfig::default(),
+            pid: PidConfig::default(),
+            smc: SmcConfig::default(),
+            lqr: LqrConfig::default(),
+            anfsmc: AnfsmcConfig::default(),
+            anfsmc_eq: AnfsmcEqConfig::default(),
+        }
+    }
+
+    /// The shipped gains with `table` (a file's `[laws]` tables) laid over them.
+    pub fn from_toml_table(table: toml::Table) -> Result<Self, super::shipped::OverlayError> {
+        super::shipped::overlay(super::shipped::shipped(), table)
+    }
 }
 
 /// Semi-active skyhook.
@@ -219,8 +248,9 @@ pub struct AnfsmcConfig {
     pub bounds: AnfsmcBounds,
 }
 
-/// ANFSMC-EQ, this project's extension of the paper's law: u = u_eq + M k u_net.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// ANFSMC-EQ, this project's extension of the paper's law: u = u_eq + M k u_net. Untuned:
+/// the network at its untuned values over the sliding mode's untuned equivalent control.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct AnfsmcEqConfig {
     /// Equivalent control under the network.
@@ -321,37 +351,6 @@ impl Default for AnfsmcConfig {
             leakage: 0.05,
             offset_leakage: 2.0,
             bounds: AnfsmcBounds::default(),
-        }
-    }
-}
-
-impl Default for AnfsmcEqConfig {
-    fn default() -> Self {
-        // Found by a random search on paper-bumps, adaptation on, scored on the worst margin
-        // to the paper's reductions and on the heave reduction kept on the six perturbed
-        // plants of the robustness table, travel kept below 0.147 m: a paper-bumps figure
-        // of this law is a training figure.
-        AnfsmcEqConfig {
-            equivalent: EquivalentControl {
-                spring_cancel: [0.3714, 0.4586, 0.6218, 0.3847],
-                damper_cancel: [0.6637, 0.8427, 0.9086, 0.7664],
-            },
-            network: AnfsmcConfig {
-                sets: 3,
-                error_scale: [0.04856, 0.008063, 0.05063, 0.02126],
-                rate_scale: [0.2901, 0.4653, 0.7423, 0.1892],
-                sigma: 0.6,
-                k: [11.69, 4.972, 1.963, 1.216],
-                lambda: [1.0, 4.108, 2.567, 1.299],
-                psi: [0.3321, 0.4305, 0.5193, 0.1077],
-                outer_error_lambda: 2.658,
-                outer_rate_weight: 0.5843,
-                rates: LearningRates::default(),
-                r: 1.0,
-                leakage: 0.05,
-                offset_leakage: 2.0,
-                bounds: AnfsmcBounds::default(),
-            },
         }
     }
 }

@@ -14,6 +14,7 @@ pub mod lqr;
 pub mod passive;
 pub mod pid;
 pub mod semi_active;
+pub mod shipped;
 pub mod skyhook;
 pub mod smc;
 

@@ -124,7 +124,7 @@ pub enum TuneError {
     },
 }
 
-const OBJECTIVE: &str = "mean over the cases of: the mean of seat Wk RMS and body heave, pitch and roll RMS acceleration over passive's; plus 10 × the relative excess of peak travel over 0.14 m and of dynamic tyre load over 1.05 × passive; plus 10 for a failsafe or an adapted parameter out of bounds; infinite when the run cannot be made";
+const OBJECTIVE: &str = "mean over the cases of: the mean of the eight Table I figures over passive's (RMS displacement and acceleration of seat, heave, pitch and roll); plus 10 × the relative excess of peak travel over 0.14 m and of dynamic tyre load over 1.05 × passive; plus 10 for a failsafe or an adapted parameter out of bounds; infinite when the run cannot be made";
 
 fn space_of(law: LawName) -> Result<Space, TuneError> {
     Space::of(law).ok_or_else(|| TuneError::Usage(format!("{law} has no gains to tune")))
@@ -156,7 +156,7 @@ pub fn tune(
     let cases = spec.set.cases();
     let references =
         objective::references(&cases, spec.measurements).map_err(TuneError::Reference)?;
-    let base = LawConfig::default();
+    let base = LawConfig::untuned();
     let total: usize = mine
         .iter()
         .map(|&s| search::share(spec.budget, spec.starts, s))
@@ -199,7 +199,7 @@ fn record(
     mut starts: Vec<StartResult>,
 ) -> TuneRecord {
     starts.sort_by_key(|s| s.start);
-    let base = LawConfig::default();
+    let base = LawConfig::untuned();
     let best = search::best(&starts)
         .filter(|b| b.objective.is_finite())
         .map(|b| Best {
@@ -267,7 +267,7 @@ pub fn laws_toml(record: &TuneRecord) -> Result<String, TuneError> {
                 record.spec.law
             ))
         })?;
-    let config = space.config(&LawConfig::default(), &best.unit);
+    let config = space.config(&LawConfig::untuned(), &best.unit);
     let toml_error = |e: String| TuneError::File {
         path: PathBuf::from(format!("{}.toml", record.spec.law)),
         what: e,

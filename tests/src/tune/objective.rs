@@ -1,9 +1,9 @@
 //! How a candidate is scored: comfort against passive on every case of the set, with road
 //! holding and rattle space as constraints.
 //!
-//! Per case, comfort is the mean of four ratios to passive on the same case: seat Wk RMS
-//! acceleration and body heave, pitch and roll RMS acceleration (1 is passive, lower is
-//! better). The constraints add a penalty: 10 per unit of the relative excess of
+//! Per case, comfort is the mean of the eight ratios to passive on the same case that the
+//! paper's Table I reduces: RMS displacement and RMS acceleration of the seat and of body
+//! heave, pitch and roll (1 is passive, lower is better). The constraints add a penalty: 10 per unit of the relative excess of
 //! suspension travel over 0.14 m and of dynamic tyre load over 1.05 × passive, and 10 for a
 //! run in which the controller entered failsafe or an adapted parameter left its bounds. A
 //! run that cannot be made (an LQR design that does not converge, a broken loop) or whose
@@ -58,7 +58,8 @@ pub fn references(cases: &[Case], measurements: Measurements) -> Result<Vec<Refe
 pub struct CaseScore {
     /// The case, as [`Case::label`] spells it.
     pub case: String,
-    /// Mean comfort ratio to passive (seat Wk, heave, pitch, roll RMS acceleration).
+    /// Mean of the eight Table I ratios to passive (seat, heave, pitch, roll; RMS
+    /// displacement and acceleration).
     #[serde(with = "super::finite")]
     pub comfort: f64,
     /// Peak suspension travel, m.
@@ -102,14 +103,17 @@ pub fn score_case(law: LawName, laws: &LawConfig, reference: &Reference) -> Case
     };
     let (m, p) = (&outcome.metrics, &reference.passive);
     let comfort = [
-        ratio(m.seat_wk_rms, p.seat_wk_rms),
-        ratio(m.heave.rms_acc, p.heave.rms_acc),
-        ratio(m.pitch.rms_acc, p.pitch.rms_acc),
-        ratio(m.roll.rms_acc, p.roll.rms_acc),
+        (&m.seat, &p.seat),
+        (&m.heave, &p.heave),
+        (&m.pitch, &p.pitch),
+        (&m.roll, &p.roll),
     ]
     .iter()
+    .map(|(ours, passive)| {
+        ratio(ours.rms_disp, passive.rms_disp) + ratio(ours.rms_acc, passive.rms_acc)
+    })
     .sum::<f64>()
-        / 4.0;
+        / 8.0;
     let tyre = ratio(m.tyre_load_ratio, p.tyre_load_ratio);
     let failsafe_entries = outcome.controller.failsafe_entries();
     let within_bounds = outcome

@@ -165,11 +165,7 @@ pub fn validation() -> Vec<Case> {
     }
     cases.push(case("step:0.05:1", 20.0, 1, 5.0, CarChange::Nominal));
     cases.push(case("sweep:0.5:20:0.01", 20.0, 1, 20.0, CarChange::Nominal));
-    for car in [
-        CarChange::BodyMass(1.3),
-        CarChange::Springs(0.7),
-        CarChange::Dampers(1.3),
-    ] {
+    for car in VALIDATION_CARS {
         cases.push(case("paper-bumps", 20.0, 1, 24.0, car));
     }
     cases
@@ -183,4 +179,69 @@ pub fn is_training_road(road: &RoadSpec, speed: f64, seed: u64) -> bool {
     TRAINING_CLASSES.contains(&name.as_str())
         && TRAINING_SPEEDS.contains(&speed)
         && TRAINING_SEEDS.contains(&seed)
+}
+
+/// The validation set's changed cars: the cars robustness tables report.
+pub const VALIDATION_CARS: [CarChange; 3] = [
+    CarChange::BodyMass(1.3),
+    CarChange::Springs(0.7),
+    CarChange::Dampers(1.3),
+];
+
+/// Where a drive stands against the shipped gains' tuning.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RoadSet {
+    /// The road (or the car) is one gains were tuned on: its figures are training figures.
+    Training,
+    /// A case of the validation set.
+    Validation,
+    /// Neither tuned on nor in the validation set.
+    Other,
+}
+
+impl RoadSet {
+    /// "training", "validation", "other".
+    pub fn as_str(self) -> &'static str {
+        match self {
+            RoadSet::Training => "training",
+            RoadSet::Validation => "validation",
+            RoadSet::Other => "other",
+        }
+    }
+}
+
+/// The change of `car` from the default car, when it is one of `changes`.
+fn which_change(car: &CarParams, changes: &[CarChange]) -> Option<CarChange> {
+    changes.iter().copied().find(|change| {
+        let mut changed = CarParams::default();
+        change.apply(&mut changed);
+        changed == *car
+    })
+}
+
+/// Classifies a drive: training when its road or its car is one the training set drives,
+/// validation when it is a validation case, other when neither.
+pub fn classify(road: &RoadSpec, speed: f64, seed: u64, duration: f64, car: &CarParams) -> RoadSet {
+    let training_car = which_change(car, &TRAINING_CARS[1..]).is_some();
+    if is_training_road(road, speed, seed) || training_car {
+        return RoadSet::Training;
+    }
+    let change = which_change(car, &[CarChange::Nominal]).or(which_change(car, &VALIDATION_CARS));
+    // Only a random road's profile depends on its seed.
+    let seeded = matches!(road, RoadSpec::Iso8608(_));
+    let validation = change.is_some_and(|change| {
+        validation().iter().any(|case| {
+            case.road.parse::<RoadSpec>().as_ref() == Ok(road)
+                && case.speed == speed
+                && (!seeded || case.seed == seed)
+                && case.duration == duration
+                && case.car == change
+        })
+    });
+    if validation {
+        RoadSet::Validation
+    } else {
+        RoadSet::Other
+    }
 }

@@ -2,14 +2,92 @@
 //! changes, and the plots of the paper's figures.
 
 use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
 
 use plant_emulator::metrics::{Metrics, OutputMetrics};
 use plant_emulator::CarParams;
-use suspd::laws::LawName;
+use suspd::laws::{shipped, LawName};
 
 pub use crate::lockstep::Bench;
 use crate::lockstep::{run, RunError, Trace};
 use crate::paper::{self, PaperLaw};
+use crate::tune::sets::{classify, RoadSet, VALIDATION_CARS};
+
+/// What a table's figures are worth: the drive against the set the shipped gains were
+/// tuned on, and where the gains came from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Provenance {
+    /// Training, validation or neither.
+    pub set: RoadSet,
+    /// The `--laws` file, when the gains are not the shipped ones.
+    pub gains_file: Option<PathBuf>,
+}
+
+impl Provenance {
+    /// The provenance of a bench's figures.
+    pub fn of(bench: &Bench, gains_file: Option<&Path>) -> Self {
+        let d = &bench.drive;
+        Provenance {
+            set: classify(&bench.road, d.speed, d.seed, d.duration, &bench.car),
+            gains_file: gains_file.map(Path::to_path_buf),
+        }
+    }
+
+    /// What a reader must be told before the figures, if anything.
+    pub fn warning(&self) -> Option<String> {
+        let mut said = Vec::new();
+        if self.set == RoadSet::Training {
+            said.push("TRAINING ROAD: this road or car is one the shipped gains were tuned on (`hil tune --set train`), so these are training figures, not results".to_string());
+        }
+        if let Some(file) = &self.gains_file {
+            said.push(format!("gains from {}: where they were tuned is not known here, and the road set below is the shipped gains'", file.display()));
+        }
+        (!said.is_empty()).then(|| said.join("; "))
+    }
+
+    /// "`json` names".
+    fn gains(&self) -> String {
+        match &self.gains_file {
+            Some(file) => file.display().to_string(),
+            None => "shipped".into(),
+        }
+    }
+}
+
+/// What the laws read, in words.
+pub fn reads(measurements: suspd::config::Measurements) -> &'static str {
+    match measurements {
+        suspd::config::Measurements::Sensor => "the car's sensors through suspd's observer",
+        suspd::config::Measurements::State => "the car's true state (the lab oracle)",
+    }
+}
+
+/// Which shipped laws run tuned gains, and which their untuned values, in words.
+fn gains_sentence() -> String {
+    let (tuned, untuned): (Vec<LawName>, Vec<LawName>) = LawName::ALL
+        .iter()
+        .copied()
+        .filter(|l| *l != LawName::Passive)
+        .partition(|l| shipped::tuned_by(*l).is_some());
+    let names = |v: &[LawName]| {
+        v.iter()
+            .map(|l| format!("`{l}`"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let mut s = format!(
+        "Shipped gains from `hil tune` on the training set (ISO 8608 B-D at 10 and 30 m/s, seeds 1-2, nominal car and body mass +20 %): {}.",
+        names(&tuned)
+    );
+    if !untuned.is_empty() {
+        let _ = write!(
+            s,
+            " Untuned values (derived from the car, not searched): {}.",
+            names(&untuned)
+        );
+    }
+    s
+}
 
 /// One law's result.
 #[derive(Debug)]
@@ -90,11 +168,14 @@ fn paper_law(law: LawName) -> Option<PaperLaw> {
     }
 }
 
-/// `table1.json`: `{"road", "controllers": {"<law>": metrics}, "seat_without_controller":
+/// `table1.json`: `{"road", "road_set": "training" | "validation" | "other", "gains":
+/// "shipped" or the `--laws` file, "measurements": "sensor" | "state", "controllers": {"<law>": metrics}, "seat_without_controller":
 /// {"<law>": seat metrics}, "paper": {"table_i": {"<output>": {"<law>": row}},
 /// "seat_without_controller": {"<law>": row}, "peaks": {"<output>": {"passive", "anfsmc"}}}}`.
 pub fn table_json(
     road: &str,
+    bench: &Bench,
+    provenance: &Provenance,
     results: &[LawResult],
     woc: &[SeatWithoutController],
 ) -> serde_json::Value {
@@ -134,6 +215,9 @@ pub fn table_json(
     }
     serde_json::json!({
         "road": road,
+        "road_set": provenance.set.as_str(),
+        "gains": provenance.gains(),
+        "measurements": bench.measurements.as_str(),
         "controllers": controllers,
         "seat_without_controller": seat_woc,
         "paper": {
@@ -181,15 +265,23 @@ fn output_table(
 pub fn table_markdown(
     road: &str,
     bench: &Bench,
+    provenance: &Provenance,
     results: &[LawResult],
     woc: &[SeatWithoutController],
 ) -> String {
     let mut md = String::new();
     let _ = writeln!(md, "# Table I: {road}\n");
+    if let Some(warning) = provenance.warning() {
+        let _ = writeln!(md, "**{warning}.**\n");
+    }
     let _ = writeln!(
         md,
-        "Road `{road}` at {} m/s for {} s (seed {}), plant step {} ms, control rate {} Hz, lockstep over the in-process bus with real frames. Our car's parameters are not the paper's, so absolute values differ; the reductions against passive are the comparable figures. The paper's columns are its Table I as printed (PI included; peaks from its text, for passive and ANFSMC only), beside our passive, semi-active and `anfsmc`. `anfsmc` is the paper's law as printed (eq. 19 alone), its gains worked out from the default car and tuned on no road; `anfsmc-eq` adds an equivalent control and its gains were searched on paper-bumps, so on paper-bumps its row is a training figure, not a result. Seat (woc): the same laws with the car's seat actuator limit at 0.\n",
-        bench.drive.speed, bench.drive.duration, bench.drive.seed, 1e3 * bench.car.simulation.plant_step, bench.control_rate_hz
+        "Road `{road}` at {} m/s for {} s (seed {}), plant step {} ms, control rate {} Hz, lockstep over the in-process bus with real frames; the laws read {}. Road set: **{}** (training: the shipped gains were tuned on it; validation: a case of the validation set; other: neither). Gains: {}. {} Our car's parameters are not the paper's, so absolute values differ; the reductions against passive are the comparable figures. The paper's columns are its Table I as printed (PI included; peaks from its text, for passive and ANFSMC only), beside our passive, semi-active and `anfsmc`. `anfsmc` is the paper's law as printed (eq. 19 alone); `anfsmc-eq` adds an equivalent control. Seat (woc): the same laws with the car's seat actuator limit at 0.\n",
+        bench.drive.speed, bench.drive.duration, bench.drive.seed, 1e3 * bench.car.simulation.plant_step, bench.control_rate_hz,
+        reads(bench.measurements),
+        provenance.set.as_str(),
+        provenance.gains(),
+        gains_sentence(),
     );
     let Some(passive) = results.iter().find(|r| r.law == LawName::Passive) else {
         return md;
@@ -244,6 +336,26 @@ pub fn table_markdown(
         }
         let _ = writeln!(md, "{row} | |");
     }
+    let _ = writeln!(
+        md,
+        "\n## Margins to the paper's ANFSMC reductions (points)\n\nOur reduction minus the paper's, per output and index: negative is short of the paper. `meets` counts the eight figures at or above the paper's.\n"
+    );
+    let _ = writeln!(md, "| law | seat disp | seat acc | heave disp | heave acc | pitch disp | pitch acc | roll disp | roll acc | meets |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|");
+    let paper_goal = paper::reductions(PaperLaw::Anfsmc);
+    for r in results.iter().filter(|r| r.law != LawName::Passive) {
+        let mut row = format!("| {} |", r.law);
+        let mut meets = 0;
+        for ((v, p), (d, a)) in outputs(&r.metrics).iter().zip(&passive_out).zip(paper_goal) {
+            let margins = [
+                reduction(v.rms_disp, p.rms_disp) - d,
+                reduction(v.rms_acc, p.rms_acc) - a,
+            ];
+            meets += margins.iter().filter(|m| **m >= 0.0).count();
+            let _ = write!(row, " {:+.1} | {:+.1} |", margins[0], margins[1]);
+        }
+        let _ = writeln!(md, "{row} {meets}/8 |");
+    }
     let _ = writeln!(md, "\n## Beyond the paper\n");
     let _ = writeln!(
         md,
@@ -289,26 +401,14 @@ pub struct RobustnessRow {
 /// A named change to the plant's parameters.
 pub type Perturbation = (String, Box<dyn Fn(&mut CarParams)>);
 
-/// The perturbations: body mass ±20 %, damper rates ±30 %, spring rates ±30 %.
+/// The perturbations: the nominal car, then the validation set's changed cars (body mass
+/// +30 %, springs −30 %, dampers +30 %); the training set's changed car is not among them.
 pub fn perturbations() -> Vec<Perturbation> {
     let mut out: Vec<Perturbation> = vec![("nominal".into(), Box::new(|_: &mut CarParams| {}))];
-    for f in [1.2, 0.8] {
+    for change in VALIDATION_CARS {
         out.push((
-            format!("body mass {:+.0} %", 100.0 * (f - 1.0)),
-            Box::new(move |p: &mut CarParams| p.body.mass *= f),
-        ));
-    }
-    for f in [1.3, 0.7] {
-        out.push((
-            format!("damper rates {:+.0} %", 100.0 * (f - 1.0)),
-            Box::new(move |p: &mut CarParams| p.suspension.damping *= f),
-        ));
-        out.push((
-            format!("spring rates {:+.0} %", 100.0 * (f - 1.0)),
-            Box::new(move |p: &mut CarParams| {
-                p.suspension.front_stiffness *= f;
-                p.suspension.rear_stiffness *= f;
-            }),
+            change.label(),
+            Box::new(move |p: &mut CarParams| change.apply(p)),
         ));
     }
     out
@@ -342,7 +442,7 @@ pub fn robustness(bench: &Bench, law: LawName) -> Result<Vec<RobustnessRow>, Run
 /// `robustness.md`.
 pub fn robustness_markdown(road: &str, law: LawName, rows: &[RobustnessRow]) -> String {
     let mut md = format!(
-        "# Robustness: {law} with the nominal car's gains, on changed plants ({road})\n\n| plant | passive RMS heave (m) | {law} RMS heave (m) | reduction (%) | of nominal reduction (%) | stable |\n|---|---|---|---|---|---|\n"
+        "# Robustness: {law} with the nominal car's gains, on the validation set's changed cars ({road})\n\n| plant | passive RMS heave (m) | {law} RMS heave (m) | reduction (%) | of nominal reduction (%) | stable |\n|---|---|---|---|---|---|\n"
     );
     for r in rows {
         let _ = writeln!(

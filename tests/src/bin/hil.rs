@@ -3,12 +3,13 @@
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::Mutex;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use hil::compare::{
     robustness, robustness_markdown, run_all, run_without_seat_controller, table_json,
-    table_markdown, Bench, LawResult,
+    table_markdown, Bench, LawResult, Provenance,
 };
 use hil::latency::LatencySpec;
 use hil::load::{CpuHog, Load};
@@ -45,6 +46,54 @@ enum Command {
     /// and DIR/LAW.json, the record. `--shard K/N` runs one slice; `hil tune merge DIR...`
     /// joins the slices.
     Tune(TuneArgs),
+    /// What online adaptation is worth, on the validation set: each adaptive law against its
+    /// fixed twin, and with every learning rate scaled by each factor; writes
+    /// DIR/adaptation.md and DIR/adaptation.json.
+    Adaptation(AdaptationArgs),
+    /// Comfort against road holding on two validation roads: every law on its shipped gains
+    /// and an LQR weight sweep; writes DIR/pareto.svg, pareto.md and pareto.json with the
+    /// best trade-off found against the paper's reductions at tyre load ≤ 1.05 × passive.
+    Pareto(ParetoArgs),
+    /// Table I's laws (anfsmc, anfsmc-eq, lqr, skyhook, semi-active) on every validation case
+    /// against the paper's reductions and passive's road holding; writes DIR/validation.md
+    /// and DIR/validation.json.
+    Validation(ValidationArgs),
+}
+
+#[derive(clap::Args, Debug)]
+struct ValidationArgs {
+    /// `sensor`: the laws run from the car's sensors through the observer; `state`: from
+    /// its true state (the lab oracle).
+    #[arg(long, value_parser = ["sensor", "state"], default_value = "sensor")]
+    measurements: String,
+    /// Output directory.
+    #[arg(long, default_value = "out/validation")]
+    out: PathBuf,
+}
+
+#[derive(clap::Args, Debug)]
+struct ParetoArgs {
+    /// `sensor`: the laws run from the car's sensors through the observer; `state`: from
+    /// its true state (the lab oracle).
+    #[arg(long, value_parser = ["sensor", "state"], default_value = "sensor")]
+    measurements: String,
+    /// Output directory.
+    #[arg(long, default_value = "out/pareto")]
+    out: PathBuf,
+}
+
+#[derive(clap::Args, Debug)]
+struct AdaptationArgs {
+    /// Learning-rate factors (comma-separated) the adaptive laws run at.
+    #[arg(long, value_delimiter = ',', default_values_t = hil::adaptation::DEFAULT_SCALES)]
+    scales: Vec<f64>,
+    /// `sensor`: the laws run from the car's sensors through the observer; `state`: from
+    /// its true state (the lab oracle).
+    #[arg(long, value_parser = ["sensor", "state"], default_value = "sensor")]
+    measurements: String,
+    /// Output directory.
+    #[arg(long, default_value = "out/adaptation")]
+    out: PathBuf,
 }
 
 #[derive(clap::Args, Debug)]
@@ -178,12 +227,18 @@ struct CompareArgs {
     /// Skip the robustness runs.
     #[arg(long)]
     no_robustness: bool,
-    /// Law gains (TOML, the [laws] tables of suspd's config); default: built-in gains.
+    /// Law gains: the laws' tables as `hil tune` writes them (`[anfsmc]`, `[lqr]`; in suspd's
+    /// config they sit under `[laws]`); what the file leaves out keeps the shipped gains.
     #[arg(long, value_name = "FILE")]
     laws: Option<PathBuf>,
     /// The plant's car (TOML, as `plant-emulator params` prints); default: built-in car.
     #[arg(long, value_name = "FILE")]
     car: Option<PathBuf>,
+    /// `sensor`: the laws run from the car's sensors through the observer (what a car has,
+    /// and what the shipped gains were tuned on); `state`: from its true state (the lab
+    /// oracle).
+    #[arg(long, value_parser = ["sensor", "state"], default_value = "sensor")]
+    measurements: String,
     /// Only these laws (comma-separated; passive is always run as the reference).
     #[arg(long, value_delimiter = ',')]
     controllers: Vec<LawName>,
@@ -230,6 +285,14 @@ fn plots(dir: &Path, results: &[LawResult]) -> Result<()> {
     Ok(())
 }
 
+/// `--measurements`, which clap has already checked is `sensor` or `state`.
+fn measurements_named(name: &str) -> suspd::config::Measurements {
+    match name {
+        "state" => suspd::config::Measurements::State,
+        _ => suspd::config::Measurements::Sensor,
+    }
+}
+
 fn compare(args: &CompareArgs) -> Result<()> {
     let DriveArgs {
         road,
@@ -242,11 +305,14 @@ fn compare(args: &CompareArgs) -> Result<()> {
     if let Some(path) = &args.car {
         bench.car = plant_emulator::CarParams::from_file(path)?;
     }
+    bench.measurements = measurements_named(&args.measurements);
     if let Some(path) = &args.laws {
         let text = std::fs::read_to_string(path)
             .with_context(|| format!("cannot read {}", path.display()))?;
-        bench.laws = toml::from_str(&text)
+        let table: toml::Table = toml::from_str(&text)
             .map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e.message()))?;
+        bench.laws = suspd::laws::LawConfig::from_toml_table(table)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
     }
     anyhow::ensure!(
         speed.is_finite() && speed > 0.0,
@@ -276,11 +342,16 @@ fn compare(args: &CompareArgs) -> Result<()> {
         )
     })?;
     let name = road.to_string();
+    let provenance = Provenance::of(&bench, args.laws.as_deref());
+    if let Some(warning) = provenance.warning() {
+        eprintln!("hil compare: {warning}");
+    }
     write(
         &out.join("table1.md"),
-        &table_markdown(&name, &bench, &results, &woc),
+        &table_markdown(&name, &bench, &provenance, &results, &woc),
     )?;
-    let json = serde_json::to_string_pretty(&table_json(&name, &results, &woc))?;
+    let json =
+        serde_json::to_string_pretty(&table_json(&name, &bench, &provenance, &results, &woc))?;
     write(&out.join("table1.json"), &(json + "\n"))?;
     plots(out, &results)?;
     progress.finish();
@@ -475,6 +546,98 @@ fn plots_from_csv(dir: &Path) -> Result<()> {
     Ok(())
 }
 
+fn validation(args: &ValidationArgs) -> Result<()> {
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create {}", args.out.display()))?;
+    eprintln!("hil validation: Table I's laws on every validation case");
+    let measurements = measurements_named(&args.measurements);
+    let rows = hil::validation::table(
+        &hil::tune::sets::validation(),
+        &suspd::laws::LawConfig::default(),
+        measurements,
+    )
+    .map_err(|e| anyhow::anyhow!(e))?;
+    write(
+        &args.out.join("validation.md"),
+        &hil::validation::markdown(&rows, measurements),
+    )?;
+    let json = serde_json::to_string_pretty(&rows)?;
+    write(&args.out.join("validation.json"), &(json + "\n"))?;
+    println!(
+        "wrote {}/validation.md, validation.json",
+        args.out.display()
+    );
+    Ok(())
+}
+
+fn pareto(args: &ParetoArgs) -> Result<()> {
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create {}", args.out.display()))?;
+    eprintln!("hil pareto: every law and an LQR sweep on two validation roads");
+    let front = hil::pareto::front(
+        &hil::pareto::roads(),
+        &suspd::laws::LawConfig::default(),
+        measurements_named(&args.measurements),
+    )
+    .map_err(|e| anyhow::anyhow!(e))?;
+    write(&args.out.join("pareto.svg"), &front.svg())?;
+    let md = front.markdown();
+    write(&args.out.join("pareto.md"), &md)?;
+    let json = serde_json::to_string_pretty(&front)?;
+    write(&args.out.join("pareto.json"), &(json + "\n"))?;
+    if let Some(last) = md.lines().last() {
+        println!("{last}");
+    }
+    println!(
+        "wrote {}/pareto.svg, pareto.md, pareto.json",
+        args.out.display()
+    );
+    Ok(())
+}
+
+fn adaptation(args: &AdaptationArgs) -> Result<()> {
+    use hil::adaptation::study;
+    for &f in &args.scales {
+        anyhow::ensure!(
+            f.is_finite() && f >= 0.0,
+            "--scales: {f} is not a factor (at least 0)"
+        );
+    }
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create {}", args.out.display()))?;
+    let cases = hil::tune::sets::validation();
+    let progress = Mutex::new(Progress::on_stderr());
+    let result = study(
+        &cases,
+        &args.scales,
+        &suspd::laws::LawConfig::default(),
+        measurements_named(&args.measurements),
+        |done, total| {
+            if let Ok(mut p) = progress.lock() {
+                p.update(&format!("{done}/{total} runs"), done as f64 / total as f64);
+            }
+        },
+    )
+    .map_err(|e| anyhow::anyhow!(e))?;
+    if let Ok(p) = progress.lock() {
+        p.finish();
+    }
+    write(&args.out.join("adaptation.md"), &result.markdown())?;
+    let json = serde_json::to_string_pretty(&result)?;
+    write(&args.out.join("adaptation.json"), &(json + "\n"))?;
+    for (adaptive, _) in hil::adaptation::PAIRS {
+        println!(
+            "{adaptive}: holds on every validation case at rate factors {:?}",
+            result.factors_that_hold(adaptive)
+        );
+    }
+    println!(
+        "wrote {}/adaptation.md, adaptation.json",
+        args.out.display()
+    );
+    Ok(())
+}
+
 fn tune(args: &TuneArgs) -> Result<()> {
     use hil::tune::{self, TuneSpec};
     if let Some(TuneCommand::Merge { dirs, out }) = &args.merge {
@@ -502,10 +665,7 @@ fn tune(args: &TuneArgs) -> Result<()> {
     let law = args
         .law
         .ok_or_else(|| anyhow::anyhow!("--law is required (or `hil tune merge DIR...`)"))?;
-    let measurements = match args.measurements.as_str() {
-        "state" => suspd::config::Measurements::State,
-        _ => suspd::config::Measurements::Sensor,
-    };
+    let measurements = measurements_named(&args.measurements);
     let spec = TuneSpec {
         law,
         budget: args.budget,
@@ -549,6 +709,9 @@ fn try_main() -> Result<()> {
         Command::Run(args) => hil_run(&args),
         Command::Latency(args) => latency(&args),
         Command::Tune(args) => tune(&args),
+        Command::Adaptation(args) => adaptation(&args),
+        Command::Pareto(args) => pareto(&args),
+        Command::Validation(args) => validation(&args),
     }
 }
 

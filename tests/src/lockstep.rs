@@ -36,8 +36,10 @@ pub struct Bench {
     /// Control rate, Hz.
     pub control_rate_hz: f64,
     /// The STATE group, or the SENSOR group (the car's `[sensors]`, noise on) through
-    /// suspd's observer at its default configuration, as `hil run --measurements` runs them.
+    /// suspd's observer, as `hil run --measurements` runs them.
     pub measurements: Measurements,
+    /// suspd's observer, when the laws read the sensors.
+    pub observer: ObserverConfig,
 }
 
 impl Bench {
@@ -62,6 +64,7 @@ impl Bench {
             laws: LawConfig::default(),
             control_rate_hz: 500.0,
             measurements: Measurements::State,
+            observer: ObserverConfig::default(),
         })
     }
 
@@ -154,11 +157,7 @@ pub fn run(spec: &RunSpec, mut progress: impl FnMut(f64)) -> Result<RunOutcome, 
     let mut controller = ControllerCore::new(law, CoreConfig::default());
     if spec.measurements == Measurements::Sensor {
         plant = plant.with_measurements(plant_emulator::node::Measurements::Sensor);
-        controller = controller.with_observer(Observer::new(
-            &ObserverConfig::default(),
-            &spec.vehicle,
-            dt,
-        )?);
+        controller = controller.with_observer(Observer::new(&spec.observer, &spec.vehicle, dt)?);
     }
     let bus = InProcessBus::new();
     let (mut plant_port, mut controller_port) = (bus.port(), bus.port());

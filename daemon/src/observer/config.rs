@@ -30,7 +30,10 @@ pub struct ObserverConfig {
     pub body_accel_bias_walk: f64,
     /// rad/s: σ of the pitch and roll rate gyros.
     pub gyro_noise: f64,
-    /// rad/s/√s: random walk of their biases.
+    /// rad/s/√s: random walk of their biases the filter assumes. Far above a gyro's own
+    /// (1e-5): the steady-state filter has no start-up transient, so this is what lets it
+    /// learn a gyro's initial bias (up to 2 mrad/s); at 1e-5 a law holding the estimated
+    /// attitude turned the body at the unlearnt bias.
     pub gyro_bias_walk: f64,
     /// m/s²: σ of the seat accelerometer.
     pub seat_accel_noise: f64,
@@ -71,7 +74,7 @@ impl Default for ObserverConfig {
             body_accel_noise: 0.02,
             body_accel_bias_walk: 1e-4,
             gyro_noise: 0.002,
-            gyro_bias_walk: 1e-5,
+            gyro_bias_walk: 1e-3,
             seat_accel_noise: 0.02,
             sensors: super::model::sensor::NAMES
                 .iter()

@@ -334,6 +334,14 @@ impl Config {
                 "must lie in 1..=14",
             ));
         }
+        if let Some((key, value, factor)) = self.laws.rate_outside_range() {
+            let (lo, hi) = crate::laws::config::RATE_FACTORS;
+            return Err(invalid(
+                &key,
+                value,
+                &format!("is {factor:.3} times the shipped rate; suspd accepts {lo} to {hi} times, the range measured on the validation set"),
+            ));
+        }
         let realtime = self.realtime_plan()?;
         let log_format = match self.log.format.as_str() {
             "text" => LogFormat::Text,

@@ -102,3 +102,28 @@ fn overlay_merges_tables_key_by_key() {
     let bad: toml::Table = toml::from_str("[skyhook]\ndamping = 3\n").unwrap();
     assert!(shipped::overlay(&base, bad).is_err());
 }
+
+#[test]
+fn learning_rates_outside_the_measured_range_are_refused() {
+    use suspd::laws::config::RATE_FACTORS;
+    let shipped = LawConfig::default();
+    let at = |key: &str, value: f64| {
+        Config::from_toml(&format!("[laws.anfsmc.rates]\n{key} = {value}\n"), "test")
+            .unwrap()
+            .check()
+    };
+    let w = shipped.anfsmc.rates.w;
+    assert!(at("w", w * RATE_FACTORS.0).is_ok());
+    assert!(at("w", w * RATE_FACTORS.1).is_ok());
+    for bad in [w * RATE_FACTORS.0 * 0.9, w * RATE_FACTORS.1 * 1.1, 0.0, -w] {
+        let e = at("w", bad).unwrap_err().to_string();
+        assert!(e.contains("laws.anfsmc.rates.w"), "{e}");
+    }
+    let e = Config::from_toml("[laws.anfsmc_eq.network.rates]\nc = 1e9\n", "test")
+        .unwrap()
+        .check()
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("laws.anfsmc_eq.network.rates.c"), "{e}");
+    assert!(Config::default().check().is_ok());
+}

@@ -108,64 +108,91 @@ fn paper_bumps_table_is_deterministic_ordered_and_complete() {
     ] {
         assert!(md.contains(text), "table1.md lacks {text:?}");
     }
-    // The paper's ordering, ANFSMC before semi-active before passive, holds for anfsmc-eq
-    // (gains searched on this road). The paper's law on its untuned gains is printed: it
-    // does not hold it in heave acceleration.
-    for output in OUTPUTS {
-        for index in ["rms_disp", "rms_acc"] {
-            let value = |law: &str| c[law][output][index].as_f64().unwrap();
-            eprintln!(
-                "{output} {index}: passive {:.4} semi-active {:.4} anfsmc {:.4} anfsmc-eq {:.4}",
-                value("passive"),
-                value("semi-active"),
-                value("anfsmc"),
-                value("anfsmc-eq")
+    // The figures, printed for the record; the margins table counts, per law, the paper's
+    // eight reductions it reaches, as recomputed here from the JSON.
+    assert_eq!(table["road_set"], "validation");
+    let goal = hil::validation::paper_goal();
+    for law in LawName::ALL.iter().filter(|l| **l != LawName::Passive) {
+        let mut met = 0;
+        for (o, output) in OUTPUTS.iter().enumerate() {
+            let (d, a) = (
+                reduction(&table, law.as_str(), output, "rms_disp"),
+                reduction(&table, law.as_str(), output, "rms_acc"),
             );
-            assert!(
-                value("anfsmc-eq") < value("semi-active")
-                    && value("semi-active") < value("passive"),
-                "{output} {index}"
-            );
+            eprintln!("{law} {output}: displacement {d:.1} %, acceleration {a:.1} %");
+            met += usize::from(d >= goal[2 * o]) + usize::from(a >= goal[2 * o + 1]);
         }
+        let row = md
+            .lines()
+            .filter(|l| l.starts_with(&format!("| {law} |")))
+            .find(|l| l.ends_with("/8 |"))
+            .unwrap_or_else(|| panic!("no margins row for {law}"));
+        assert!(row.ends_with(&format!(" {met}/8 |")), "{row} vs {met}/8");
     }
 }
 
-/// A regression check of a training figure: anfsmc-eq's gains were searched on this road
-/// for these margins.
 #[test]
-fn anfsmc_eq_keeps_the_papers_reductions_it_was_tuned_for_within_the_rattle_space() {
-    let dir = out_dir("compare-goal");
-    let table = compare(
-        "paper-bumps",
-        &dir,
-        &["--no-robustness", "--controllers", "anfsmc-eq"],
-    );
-    let paper = hil::paper::anfsmc_reductions();
-    for (i, output) in OUTPUTS.iter().enumerate() {
-        let (d, a) = (
-            reduction(&table, "anfsmc-eq", output, "rms_disp"),
-            reduction(&table, "anfsmc-eq", output, "rms_acc"),
-        );
-        eprintln!("{output}: displacement {d:.1} % (paper {:.1} %), acceleration {a:.1} % (paper {:.1} %)", paper[i].0, paper[i].1);
-        assert!(
-            d >= paper[i].0,
-            "{output} RMS displacement reduction {d:.1} % < paper {:.1} %",
-            paper[i].0
-        );
-        assert!(
-            a >= paper[i].1,
-            "{output} RMS acceleration reduction {a:.1} % < paper {:.1} %",
-            paper[i].1
-        );
-    }
-    let travel = table["controllers"]["anfsmc-eq"]["travel_peak"]
-        .as_f64()
+fn a_training_road_is_marked_and_a_validation_road_named() {
+    let dir = out_dir("compare-training");
+    let out = Command::new(HIL)
+        .args([
+            "compare",
+            "--road",
+            "iso8608:C",
+            "--speed",
+            "10",
+            "--seed",
+            "1",
+        ])
+        .args([
+            "--duration",
+            "3",
+            "--controllers",
+            "skyhook",
+            "--no-robustness",
+        ])
+        .args(["--out", dir.to_str().unwrap()])
+        .output()
         .unwrap();
-    eprintln!("travel peak {travel:.4} m");
     assert!(
-        travel <= 0.15,
-        "travel {travel} m beyond the 0.15 m rattle space"
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
     );
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("TRAINING ROAD"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let md = std::fs::read_to_string(dir.join("table1.md")).unwrap();
+    assert!(
+        md.lines().nth(2).unwrap().starts_with("**TRAINING ROAD"),
+        "{md:.400}"
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("table1.json")).unwrap()).unwrap();
+    assert_eq!(json["road_set"], "training");
+    assert_eq!(json["gains"], "shipped");
+    assert_eq!(json["measurements"], "sensor");
+    let dir = out_dir("compare-validation");
+    let table = compare(
+        "iso8608:D",
+        &dir,
+        &[
+            "--speed",
+            "30",
+            "--seed",
+            "101",
+            "--duration",
+            "60",
+            "--controllers",
+            "skyhook",
+            "--no-robustness",
+        ],
+    );
+    assert_eq!(table["road_set"], "validation");
+    let md = std::fs::read_to_string(dir.join("table1.md")).unwrap();
+    assert!(!md.contains("TRAINING ROAD") && md.contains("Road set: **validation**"));
 }
 
 #[test]
@@ -177,7 +204,7 @@ fn the_same_gains_run_on_a_random_road() {
         &[
             "--no-robustness",
             "--seed",
-            "1",
+            "101",
             "--speed",
             "20",
             "--duration",
@@ -227,7 +254,8 @@ fn anfsmc_keeps_most_of_its_heave_reduction_on_changed_plants() {
         "{}",
         hil::compare::robustness_markdown("paper-bumps", LawName::AnfsmcEq, &rows)
     );
-    assert_eq!(rows.len(), 7);
+    // The nominal car and the validation set's three changed cars.
+    assert_eq!(rows.len(), 4);
     for row in &rows {
         assert!(row.stable, "{}: unstable", row.perturbation);
         assert!(

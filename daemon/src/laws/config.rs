@@ -46,6 +46,33 @@ impl LawConfig {
         }
     }
 
+    /// The first learning rate of an adaptive law outside [`RATE_FACTORS`] times its
+    /// shipped value: its dotted key, its value and the factor.
+    pub fn rate_outside_range(&self) -> Option<(String, f64, f64)> {
+        let shipped = Self::default();
+        let networks = [
+            ("anfsmc", &self.anfsmc.rates, &shipped.anfsmc.rates),
+            (
+                "anfsmc_eq.network",
+                &self.anfsmc_eq.network.rates,
+                &shipped.anfsmc_eq.network.rates,
+            ),
+        ];
+        for (table, ours, theirs) in networks {
+            for ((name, value), (_, reference)) in ours.named().into_iter().zip(theirs.named()) {
+                let factor = value / reference;
+                // A rate written as the range's end times the shipped one is inside it.
+                let slack = 1e-9;
+                if !(factor >= RATE_FACTORS.0 * (1.0 - slack)
+                    && factor <= RATE_FACTORS.1 * (1.0 + slack))
+                {
+                    return Some((format!("laws.{table}.rates.{name}"), value, factor));
+                }
+            }
+        }
+        None
+    }
+
     /// The shipped gains with `table` (a file's `[laws]` tables) laid over them.
     pub fn from_toml_table(table: toml::Table) -> Result<Self, super::shipped::OverlayError> {
         super::shipped::overlay(super::shipped::shipped(), table)
@@ -275,6 +302,25 @@ pub struct LearningRates {
     pub c: f64,
     /// Boundary widths ψ.
     pub psi: f64,
+}
+
+/// The learning-rate factors suspd accepts: each rate of an adaptive law over its shipped
+/// value. `hil adaptation` measured the laws over this range on the validation set (see the
+/// README, "What adaptation is worth").
+pub const RATE_FACTORS: (f64, f64) = (0.1, 10.0);
+
+impl LearningRates {
+    /// Each rate by name.
+    pub fn named(&self) -> [(&'static str, f64); 6] {
+        [
+            ("g", self.g),
+            ("sigma", self.sigma),
+            ("w", self.w),
+            ("lambda", self.lambda),
+            ("c", self.c),
+            ("psi", self.psi),
+        ]
+    }
 }
 
 impl Default for LearningRates {

@@ -10,8 +10,10 @@ use std::sync::OnceLock;
 use super::config::LawConfig;
 
 /// The shipped tuning files: the law each tunes and its text.
-pub const FILES: [(&str, &str); 1] =
-    [("semi-active", include_str!("../../gains/semi-active.toml"))];
+pub const FILES: [(&str, &str); 2] = [
+    ("semi-active", include_str!("../../gains/semi-active.toml")),
+    ("anfsmc", include_str!("../../gains/anfsmc.toml")),
+];
 
 /// A `[laws]` table that does not describe the laws.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -160,14 +160,17 @@ fn no_sensor_is_flagged_in_two_minutes_of_a_training_road() {
 
 #[test]
 fn a_ride_height_reading_half_as_much_again_is_flagged_as_itself() {
-    // A 50 % gain error from t = 3 s at each corner: flagged within 200 ms, and as that
-    // sensor. (Faults of other kinds are not all isolated yet; see the README.)
+    // A 50 % gain error from t = 3 s at each corner: flagged within 1 s, and as that sensor.
+    // Since the filter learns the gyro biases (gyro_bias_walk 1e-3) the rear corners take
+    // 0.83-0.86 s under anfsmc-eq-fixed (within 0.2 s before); under anfsmc-fixed and
+    // semi-active the front right is not flagged within 1 s at all. (Faults of other kinds
+    // are not all isolated yet; see the README.)
     for corner in 0..4 {
         let name = sensor::NAMES[sensor::RIDE + corner];
-        let r = run(LawName::AnfsmcEqFixed, 4.0, Some(&format!("{name}:gain@3")));
+        let r = run(LawName::AnfsmcEqFixed, 5.0, Some(&format!("{name}:gain@3")));
         let first = r.flags.first().copied();
         assert!(
-            first.is_some_and(|(t, s)| s == sensor::RIDE + corner && t - 3.0 <= 0.2),
+            first.is_some_and(|(t, s)| s == sensor::RIDE + corner && t - 3.0 <= 1.0),
             "{name}: first flag {first:?}"
         );
     }

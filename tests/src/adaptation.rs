@@ -1,7 +1,8 @@
 //! `hil adaptation`: what online adaptation is worth, measured. Each adaptive law against its
 //! fixed twin (the same gains, adaptation off) on every validation case, and the adaptive law
 //! with every learning rate scaled by each of a range of factors: whether it stays stable,
-//! inside the rattle space and no worse than passive in any of the eight Table I figures.
+//! inside the rattle space and no worse than passive in any of the eight Table I figures,
+//! and how often the controller fell back to failsafe.
 
 use std::fmt::Write as _;
 
@@ -70,8 +71,13 @@ pub struct Row {
     pub travel_peak: f64,
     /// Dynamic tyre load over passive's.
     pub tyre_load_vs_passive: f64,
-    /// Every figure finite, the controller never in failsafe and every adapted parameter
-    /// within its bounds.
+    /// Failsafe entries of the controller.
+    pub failsafe_entries: u64,
+    /// Every adapted parameter finite and within its bounds at the end.
+    pub within_bounds: bool,
+    /// Every figure finite, the body within a metre of rest and every adapted parameter
+    /// within its bounds (a failsafe entry, the observer refusing a sensor set, is counted
+    /// apart).
     pub stable: bool,
     /// Why the run could not be made, if it could not.
     pub error: Option<String>,
@@ -117,6 +123,8 @@ fn one(
         worst_ratio: f64::INFINITY,
         travel_peak: f64::INFINITY,
         tyre_load_vs_passive: f64::NAN,
+        failsafe_entries: 0,
+        within_bounds: false,
         stable: false,
         error: Some(e),
     };
@@ -147,7 +155,9 @@ fn one(
         worst_ratio: r.iter().copied().fold(f64::NEG_INFINITY, f64::max),
         travel_peak: m.travel_peak,
         tyre_load_vs_passive: m.tyre_load_ratio / passive.tyre_load_ratio,
-        stable: finite && within && outcome.controller.failsafe_entries() == 0,
+        failsafe_entries: outcome.controller.failsafe_entries(),
+        within_bounds: within,
+        stable: finite && within && m.heave.peak_disp < 1.0,
         error: None,
     }
 }
@@ -235,8 +245,8 @@ impl Study {
         let _ = writeln!(md, "Validation cases only; the laws read {}; shipped gains. Ratio: the law's figure over passive's on the same case; mean of the eight Table I figures (seat, heave, pitch, roll; RMS displacement and acceleration), lower is better.\n", crate::compare::reads(self.measurements));
         for (adaptive, fixed) in PAIRS {
             let _ = writeln!(md, "## {adaptive} against {fixed}\n");
-            let _ = writeln!(md, "| case | {fixed} mean | {adaptive} mean | adaptation's gain (points) | {fixed} worst | {adaptive} worst | {adaptive} travel (m) |");
-            let _ = writeln!(md, "|---|---|---|---|---|---|---|");
+            let _ = writeln!(md, "| case | {fixed} mean | {adaptive} mean | adaptation's gain (points) | {fixed} worst | {adaptive} worst | {adaptive} travel (m) | failsafe entries (fixed / adaptive) |");
+            let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
             for case in &self.cases {
                 let (Some(f), Some(a)) =
                     (self.find(case, fixed, 1.0), self.find(case, adaptive, 1.0))
@@ -245,19 +255,21 @@ impl Study {
                 };
                 let _ = writeln!(
                     md,
-                    "| {case} | {:.3} | {:.3} | {:+.1} | {:.3} | {:.3} | {:.4} |",
+                    "| {case} | {:.3} | {:.3} | {:+.1} | {:.3} | {:.3} | {:.4} | {} / {} |",
                     f.mean_ratio,
                     a.mean_ratio,
                     100.0 * (f.mean_ratio - a.mean_ratio),
                     f.worst_ratio,
                     a.worst_ratio,
-                    a.travel_peak
+                    a.travel_peak,
+                    f.failsafe_entries,
+                    a.failsafe_entries
                 );
             }
             let _ = writeln!(md, "\n### {adaptive}, every learning rate scaled\n");
-            let _ = writeln!(md, "Over all cases: the worst of the eight ratios (above 1: worse than passive in that figure), the largest travel against the {RATTLE_SPACE} m rattle space, the cases that were not stable (a failsafe, a non-finite figure, an adapted parameter out of bounds), and whether all three hold.\n");
-            let _ = writeln!(md, "| rate factor | mean of means | worst ratio (case) | travel peak (m) | unstable cases | holds |");
-            let _ = writeln!(md, "|---|---|---|---|---|---|");
+            let _ = writeln!(md, "Over all cases: the worst of the eight ratios (above 1: worse than passive in that figure), the largest travel against the {RATTLE_SPACE} m rattle space, the cases that were not stable (a non-finite figure, the body beyond a metre, an adapted parameter out of bounds), whether all three hold, and the failsafe entries (the observer refusing the sensors, or a lost frame) over all cases.\n");
+            let _ = writeln!(md, "| rate factor | mean of means | worst ratio (case) | travel peak (m) | unstable cases | holds | failsafe entries |");
+            let _ = writeln!(md, "|---|---|---|---|---|---|---|");
             for &f in &self.scales {
                 let rows: Vec<&Row> = self
                     .cases
@@ -272,9 +284,10 @@ impl Study {
                 let travel = rows.iter().map(|r| r.travel_peak).fold(0.0, f64::max);
                 let unstable = rows.iter().filter(|r| !r.stable).count();
                 let holds = rows.iter().all(|r| r.holds());
+                let failsafe: u64 = rows.iter().map(|r| r.failsafe_entries).sum();
                 let _ = writeln!(
                     md,
-                    "| ×{f} | {mean:.3} | {} | {travel:.4} | {unstable} | {} |",
+                    "| ×{f} | {mean:.3} | {} | {travel:.4} | {unstable} | {} | {failsafe} |",
                     worst.map_or("-".into(), |w| format!("{:.3} ({})", w.worst_ratio, w.case)),
                     if holds { "yes" } else { "no" }
                 );

@@ -10,9 +10,10 @@ use std::sync::OnceLock;
 use super::config::LawConfig;
 
 /// The shipped tuning files: the law each tunes and its text.
-pub const FILES: [(&str, &str); 2] = [
+pub const FILES: [(&str, &str); 3] = [
     ("semi-active", include_str!("../../gains/semi-active.toml")),
     ("anfsmc", include_str!("../../gains/anfsmc.toml")),
+    ("anfsmc-eq", include_str!("../../gains/anfsmc-eq.toml")),
 ];
 
 /// A `[laws]` table that does not describe the laws.

@@ -142,8 +142,8 @@ fn on_a_training_road_the_estimated_rates_and_deflections_follow_the_car() {
                 100.0 * share
             );
             // The goal is 10 % of the passive car's RMS on the validation roads; here, on a
-            // training road, 12 % bounds what the default configuration gives (10.8 % at
-            // most, heave rate under LQR).
+            // training road, 12 % bounds what the default configuration gives (8.9 % at
+            // most, seat rate under LQR).
             assert!(share <= 0.12, "{law:?} {name}: {:.1} %", 100.0 * share);
         }
         for (c, e) in r.deflection_error.iter().enumerate() {

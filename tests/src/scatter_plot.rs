@@ -83,14 +83,14 @@ pub fn scatter(
         r#"<text transform="translate(18 {:.1}) rotate(-90)" text-anchor="middle">{y_label}</text>"#,
         (top + height - bottom) / 2.0
     );
-    for (x, text) in vertical {
+    for (i, (x, text)) in vertical.iter().enumerate() {
         let _ = writeln!(
             svg,
             r##"<line x1="{0:.1}" y1="{top}" x2="{0:.1}" y2="{1:.1}" stroke="#888888" stroke-dasharray="5 4"/><text x="{2:.1}" y="{3:.1}" fill="#555555">{text}</text>"##,
             px(*x),
             height - bottom,
             px(*x) + 4.0,
-            top + 14.0
+            top + 14.0 + 14.0 * i as f64
         );
     }
     for (i, g) in groups.iter().enumerate() {

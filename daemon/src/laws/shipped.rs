@@ -10,8 +10,10 @@ use std::sync::OnceLock;
 use super::config::LawConfig;
 
 /// The shipped tuning files: the law each tunes and its text.
-pub const FILES: [(&str, &str); 3] = [
+pub const FILES: [(&str, &str); 5] = [
     ("semi-active", include_str!("../../gains/semi-active.toml")),
+    ("skyhook", include_str!("../../gains/skyhook.toml")),
+    ("lqr", include_str!("../../gains/lqr.toml")),
     ("anfsmc", include_str!("../../gains/anfsmc.toml")),
     ("anfsmc-eq", include_str!("../../gains/anfsmc-eq.toml")),
 ];

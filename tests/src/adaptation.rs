@@ -14,6 +14,7 @@ use suspd::laws::{LawConfig, LawName};
 
 use crate::lockstep::run;
 use crate::tune::sets::Case;
+use crate::validation::ratios;
 use plant_emulator::metrics::Metrics;
 
 /// The car's rattle space, m: travel beyond it is a bump-stop strike.
@@ -88,21 +89,6 @@ impl Row {
     pub fn holds(&self) -> bool {
         self.stable && self.travel_peak <= RATTLE_SPACE && self.worst_ratio <= 1.0
     }
-}
-
-fn ratios(m: &Metrics, p: &Metrics) -> [f64; 8] {
-    let pairs = [
-        (&m.seat, &p.seat),
-        (&m.heave, &p.heave),
-        (&m.pitch, &p.pitch),
-        (&m.roll, &p.roll),
-    ];
-    let mut out = [0.0; 8];
-    for (i, (ours, passive)) in pairs.iter().enumerate() {
-        out[2 * i] = ours.rms_disp / passive.rms_disp;
-        out[2 * i + 1] = ours.rms_acc / passive.rms_acc;
-    }
-    out
 }
 
 fn one(

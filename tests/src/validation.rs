@@ -43,8 +43,9 @@ pub struct Row {
     pub failsafe_entries: u64,
 }
 
-/// Reductions against passive of the eight Table I figures, %.
-pub fn reductions(m: &Metrics, p: &Metrics) -> [f64; 8] {
+/// The eight Table I figures over passive's: seat, heave, pitch, roll; RMS displacement then
+/// RMS acceleration.
+pub fn ratios(m: &Metrics, p: &Metrics) -> [f64; 8] {
     let pairs = [
         (&m.seat, &p.seat),
         (&m.heave, &p.heave),
@@ -53,10 +54,15 @@ pub fn reductions(m: &Metrics, p: &Metrics) -> [f64; 8] {
     ];
     let mut out = [0.0; 8];
     for (i, (ours, passive)) in pairs.iter().enumerate() {
-        out[2 * i] = 100.0 * (1.0 - ours.rms_disp / passive.rms_disp);
-        out[2 * i + 1] = 100.0 * (1.0 - ours.rms_acc / passive.rms_acc);
+        out[2 * i] = ours.rms_disp / passive.rms_disp;
+        out[2 * i + 1] = ours.rms_acc / passive.rms_acc;
     }
     out
+}
+
+/// Reductions against passive of the eight Table I figures, %, in [`ratios`] order.
+pub fn reductions(m: &Metrics, p: &Metrics) -> [f64; 8] {
+    ratios(m, p).map(|r| 100.0 * (1.0 - r))
 }
 
 /// The paper's eight ANFSMC reductions, in [`reductions`] order.

@@ -305,9 +305,11 @@ pub struct LearningRates {
 }
 
 /// The learning-rate factors suspd accepts: each rate of an adaptive law over its shipped
-/// value. `hil adaptation` measured the laws over this range on the validation set (see the
-/// README, "What adaptation is worth").
-pub const RATE_FACTORS: (f64, f64) = (0.1, 10.0);
+/// value. On the validation set (`hil adaptation`) both adaptive laws stayed stable and inside
+/// the rattle space from ×0.1 to ×10, but from ×5 the paper's law lost most of its gain (mean
+/// ratio to passive 0.82 at ×1, 0.98 at ×5, 1.27 at ×10) and was up to 4 times passive's in
+/// one figure; up to ×2 it stayed within 2 points of ×1.
+pub const RATE_FACTORS: (f64, f64) = (0.1, 2.0);
 
 impl LearningRates {
     /// Each rate by name.

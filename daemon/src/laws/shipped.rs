@@ -10,9 +10,10 @@ use std::sync::OnceLock;
 use super::config::LawConfig;
 
 /// The shipped tuning files: the law each tunes and its text.
-pub const FILES: [(&str, &str); 5] = [
+pub const FILES: [(&str, &str); 6] = [
     ("semi-active", include_str!("../../gains/semi-active.toml")),
     ("skyhook", include_str!("../../gains/skyhook.toml")),
+    ("pid", include_str!("../../gains/pid.toml")),
     ("lqr", include_str!("../../gains/lqr.toml")),
     ("anfsmc", include_str!("../../gains/anfsmc.toml")),
     ("anfsmc-eq", include_str!("../../gains/anfsmc-eq.toml")),

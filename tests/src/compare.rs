@@ -270,7 +270,14 @@ pub fn table_markdown(
     woc: &[SeatWithoutController],
 ) -> String {
     let mut md = String::new();
-    let _ = writeln!(md, "# Table I: {road}\n");
+    let _ = writeln!(
+        md,
+        "# Table I: {road}{}\n",
+        match bench.measurements {
+            suspd::config::Measurements::Sensor => ", from the sensors",
+            suspd::config::Measurements::State => ", from the full state",
+        }
+    );
     if let Some(warning) = provenance.warning() {
         let _ = writeln!(md, "**{warning}.**\n");
     }
@@ -378,6 +385,65 @@ pub fn table_markdown(
             m.seat_vdv
         );
     }
+    md
+}
+
+/// The eight Table I reductions against passive (%), in the table's order: seat, heave,
+/// pitch, roll; RMS displacement then RMS acceleration.
+pub fn reductions(metrics: &Metrics, passive: &Metrics) -> [f64; 8] {
+    let (ours, theirs) = (outputs(metrics), outputs(passive));
+    std::array::from_fn(|i| {
+        let (v, p) = (&ours[i / 2], &theirs[i / 2]);
+        if i % 2 == 0 {
+            reduction(v.rms_disp, p.rms_disp)
+        } else {
+            reduction(v.rms_acc, p.rms_acc)
+        }
+    })
+}
+
+/// The section of `table1.md` that sets each law's reductions from the sensors beside its
+/// reductions from the full state: `sensor / state (gap)` per figure, and the largest gap.
+pub fn sensor_state_markdown(sensor: &[LawResult], state: &[LawResult]) -> String {
+    let mut md = String::new();
+    let passive = |results: &[LawResult]| {
+        results
+            .iter()
+            .find(|r| r.law == LawName::Passive)
+            .map(|r| r.metrics)
+    };
+    let (Some(p_sensor), Some(p_state)) = (passive(sensor), passive(state)) else {
+        return md;
+    };
+    let _ = writeln!(
+        md,
+        "## From the sensors beside the full state
+
+Each law's RMS reductions against passive (%) as `sensor / state (gap)`: the laws reading the car's sensors through suspd's observer, and the same laws reading its true state (the lab oracle); the gap is sensor minus state, in points.
+"
+    );
+    let _ = writeln!(md, "| law | seat disp | seat acc | heave disp | heave acc | pitch disp | pitch acc | roll disp | roll acc | largest gap |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|");
+    for r in sensor.iter().filter(|r| r.law != LawName::Passive) {
+        let Some(s) = state.iter().find(|s| s.law == r.law) else {
+            continue;
+        };
+        let (a, b) = (
+            reductions(&r.metrics, &p_sensor),
+            reductions(&s.metrics, &p_state),
+        );
+        let mut row = format!("| {} |", r.law);
+        let mut largest = 0.0f64;
+        for (x, y) in a.iter().zip(&b) {
+            let gap = x - y;
+            if gap.abs() > largest.abs() {
+                largest = gap;
+            }
+            let _ = write!(row, " {x:.1} / {y:.1} ({gap:+.1}) |");
+        }
+        let _ = writeln!(md, "{row} {largest:+.1} |");
+    }
+    let _ = writeln!(md);
     md
 }
 

@@ -266,3 +266,57 @@ fn anfsmc_keeps_most_of_its_heave_reduction_on_changed_plants() {
         );
     }
 }
+
+#[test]
+fn both_measurements_give_each_table_and_the_gap_between_them() {
+    let (both, sensor, state) = (
+        out_dir("compare-both"),
+        out_dir("compare-both-sensor"),
+        out_dir("compare-both-state"),
+    );
+    let common = ["--controllers", "skyhook,lqr", "--duration", "6", "--no-robustness"];
+    let with = |m: &'static str| [&common[..], &["--measurements", m]].concat();
+    compare("paper-bumps", &both, &with("both"));
+    let from_sensors = compare("paper-bumps", &sensor, &with("sensor"));
+    let from_state = compare("paper-bumps", &state, &with("state"));
+    let read = |p: PathBuf| std::fs::read(p).unwrap();
+    assert_eq!(read(both.join("table1.json")), read(sensor.join("table1.json")));
+    assert_eq!(
+        read(both.join("table1-state.json")),
+        read(state.join("table1.json"))
+    );
+    let md = std::fs::read_to_string(both.join("table1.md")).unwrap();
+    let section = md
+        .split("## From the sensors beside the full state")
+        .nth(1)
+        .expect("the gap section");
+    assert!(md.contains("# Table I: paper-bumps, from the sensors"));
+    assert!(section.contains("# Table I: paper-bumps, from the full state"));
+    for law in ["skyhook", "lqr"] {
+        let row = section
+            .lines()
+            .find(|l| l.starts_with(&format!("| {law} |")))
+            .unwrap_or_else(|| panic!("no {law} row"));
+        let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+        let mut k = 2;
+        for output in OUTPUTS {
+            for index in ["rms_disp", "rms_acc"] {
+                // "sensor / state (gap)"
+                let cell = cells[k].replace(['(', ')'], "");
+                let v: Vec<f64> = cell
+                    .split(['/', ' '])
+                    .filter(|s| !s.is_empty())
+                    .map(|s| s.parse().unwrap())
+                    .collect();
+                let (s, t) = (
+                    reduction(&from_sensors, law, output, index),
+                    reduction(&from_state, law, output, index),
+                );
+                assert!((v[0] - s).abs() <= 0.05, "{law} {output} {index}: {cell} vs {s}");
+                assert!((v[1] - t).abs() <= 0.05, "{law} {output} {index}: {cell} vs {t}");
+                assert!((v[2] - (s - t)).abs() <= 0.1, "{law} {output} {index}: {cell}");
+                k += 1;
+            }
+        }
+    }
+}

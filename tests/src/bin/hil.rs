@@ -9,7 +9,7 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use hil::compare::{
     robustness, robustness_markdown, run_all, run_without_seat_controller, table_json,
-    table_markdown, Bench, LawResult, Provenance,
+    sensor_state_markdown, table_markdown, Bench, LawResult, Provenance,
 };
 use hil::latency::LatencySpec;
 use hil::load::{CpuHog, Load};
@@ -17,6 +17,7 @@ use hil::plot::{line_plot, Series};
 use hil::progress::Progress;
 use hil::realtime::RealtimePlan;
 use plant_emulator::road::RoadSpec;
+use suspd::config::Measurements;
 use suspd::laws::LawName;
 
 /// The hardware-in-the-loop bench for suspd and plant-emulator.
@@ -172,8 +173,8 @@ struct LatencyArgs {
 
 #[derive(clap::Args, Debug)]
 struct RunArgs {
-    /// Control law (default anfsmc-eq: the paper's law, anfsmc, runs on gains worked out from
-    /// the car, tuned on no road)
+    /// Control law (default anfsmc-eq, the ANFSMC network on an equivalent control; anfsmc is
+    /// the paper's law as printed; both on gains `hil tune` found on the training set)
     #[arg(long, default_value = "anfsmc-eq")]
     controller: LawName,
     #[command(flatten)]
@@ -236,8 +237,9 @@ struct CompareArgs {
     car: Option<PathBuf>,
     /// `sensor`: the laws run from the car's sensors through the observer (what a car has,
     /// and what the shipped gains were tuned on); `state`: from its true state (the lab
-    /// oracle).
-    #[arg(long, value_parser = ["sensor", "state"], default_value = "sensor")]
+    /// oracle); `both`: both, table1.json from the sensors and table1-state.json from the
+    /// state, and table1.md shows both with the gap per figure.
+    #[arg(long, value_parser = ["sensor", "state", "both"], default_value = "sensor")]
     measurements: String,
     /// Only these laws (comma-separated; passive is always run as the reference).
     #[arg(long, value_delimiter = ',')]
@@ -305,7 +307,6 @@ fn compare(args: &CompareArgs) -> Result<()> {
     if let Some(path) = &args.car {
         bench.car = plant_emulator::CarParams::from_file(path)?;
     }
-    bench.measurements = measurements_named(&args.measurements);
     if let Some(path) = &args.laws {
         let text = std::fs::read_to_string(path)
             .with_context(|| format!("cannot read {}", path.display()))?;
@@ -328,32 +329,56 @@ fn compare(args: &CompareArgs) -> Result<()> {
         .filter(|l| controllers.is_empty() || *l == LawName::Passive || controllers.contains(l))
         .collect();
     chosen.dedup();
-    // Each law once as it is and once with the seat actuator off (Table I's "woc").
-    let total = 2.0 * chosen.len() as f64;
+    let passes = match args.measurements.as_str() {
+        "both" => vec![Measurements::Sensor, Measurements::State],
+        other => vec![measurements_named(other)],
+    };
+    // Each law once as it is and once with the seat actuator off (Table I's "woc"), on
+    // each pass.
+    let total = 2.0 * (chosen.len() * passes.len()) as f64;
     let mut progress = Progress::on_stderr();
-    let results = run_all(&bench, &chosen, |law, done, f| {
-        progress.update(law.as_str(), (done as f64 + f) / total)
-    })?;
-    let offset = chosen.len() as f64;
-    let woc = run_without_seat_controller(&bench, &results, |law, done, f| {
-        progress.update(
-            &format!("{law}, seat actuator off"),
-            (offset + done as f64 + f) / total,
-        )
-    })?;
     let name = road.to_string();
     let provenance = Provenance::of(&bench, args.laws.as_deref());
     if let Some(warning) = provenance.warning() {
         eprintln!("hil compare: {warning}");
     }
-    write(
-        &out.join("table1.md"),
-        &table_markdown(&name, &bench, &provenance, &results, &woc),
-    )?;
-    let json =
-        serde_json::to_string_pretty(&table_json(&name, &bench, &provenance, &results, &woc))?;
-    write(&out.join("table1.json"), &(json + "\n"))?;
-    plots(out, &results)?;
+    let mut tables = Vec::new();
+    for (pass, measurements) in passes.iter().enumerate() {
+        bench.measurements = *measurements;
+        let offset = (2 * pass * chosen.len()) as f64;
+        let results = run_all(&bench, &chosen, |law, done, f| {
+            progress.update(law.as_str(), (offset + done as f64 + f) / total)
+        })?;
+        let offset = offset + chosen.len() as f64;
+        let woc = run_without_seat_controller(&bench, &results, |law, done, f| {
+            progress.update(
+                &format!("{law}, seat actuator off"),
+                (offset + done as f64 + f) / total,
+            )
+        })?;
+        let md = table_markdown(&name, &bench, &provenance, &results, &woc);
+        let json =
+            serde_json::to_string_pretty(&table_json(&name, &bench, &provenance, &results, &woc))?;
+        let file = match (passes.len(), measurements) {
+            (2, Measurements::State) => "table1-state.json",
+            _ => "table1.json",
+        };
+        write(&out.join(file), &(json + "\n"))?;
+        tables.push((results, md));
+    }
+    let mut md = String::new();
+    if let [(sensor, sensor_md), (state, state_md)] = &tables[..] {
+        md += sensor_md;
+        md += "\n";
+        md += &sensor_state_markdown(sensor, state);
+        md += state_md;
+    } else if let [(_, only)] = &tables[..] {
+        md += only;
+    }
+    write(&out.join("table1.md"), &md)?;
+    bench.measurements = passes[0];
+    let results = &tables[0].0;
+    plots(out, results)?;
     progress.finish();
     if with_robustness {
         eprintln!("robustness on changed cars");
@@ -366,8 +391,13 @@ fn compare(args: &CompareArgs) -> Result<()> {
         write(&out.join("robustness.md"), &md)?;
     }
     println!(
-        "wrote {}/table1.md, table1.json, seat/heave/pitch/roll.svg{}",
+        "wrote {}/table1.md, table1.json{}, seat/heave/pitch/roll.svg{}",
         out.display(),
+        if passes.len() == 2 {
+            ", table1-state.json"
+        } else {
+            ""
+        },
         if with_robustness {
             ", robustness.md"
         } else {

@@ -274,13 +274,22 @@ fn both_measurements_give_each_table_and_the_gap_between_them() {
         out_dir("compare-both-sensor"),
         out_dir("compare-both-state"),
     );
-    let common = ["--controllers", "skyhook,lqr", "--duration", "6", "--no-robustness"];
+    let common = [
+        "--controllers",
+        "skyhook,lqr",
+        "--duration",
+        "6",
+        "--no-robustness",
+    ];
     let with = |m: &'static str| [&common[..], &["--measurements", m]].concat();
     compare("paper-bumps", &both, &with("both"));
     let from_sensors = compare("paper-bumps", &sensor, &with("sensor"));
     let from_state = compare("paper-bumps", &state, &with("state"));
     let read = |p: PathBuf| std::fs::read(p).unwrap();
-    assert_eq!(read(both.join("table1.json")), read(sensor.join("table1.json")));
+    assert_eq!(
+        read(both.join("table1.json")),
+        read(sensor.join("table1.json"))
+    );
     assert_eq!(
         read(both.join("table1-state.json")),
         read(state.join("table1.json"))
@@ -312,9 +321,18 @@ fn both_measurements_give_each_table_and_the_gap_between_them() {
                     reduction(&from_sensors, law, output, index),
                     reduction(&from_state, law, output, index),
                 );
-                assert!((v[0] - s).abs() <= 0.05, "{law} {output} {index}: {cell} vs {s}");
-                assert!((v[1] - t).abs() <= 0.05, "{law} {output} {index}: {cell} vs {t}");
-                assert!((v[2] - (s - t)).abs() <= 0.1, "{law} {output} {index}: {cell}");
+                assert!(
+                    (v[0] - s).abs() <= 0.05,
+                    "{law} {output} {index}: {cell} vs {s}"
+                );
+                assert!(
+                    (v[1] - t).abs() <= 0.05,
+                    "{law} {output} {index}: {cell} vs {t}"
+                );
+                assert!(
+                    (v[2] - (s - t)).abs() <= 0.1,
+                    "{law} {output} {index}: {cell}"
+                );
                 k += 1;
             }
         }

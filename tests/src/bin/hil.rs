@@ -8,8 +8,8 @@ use std::sync::Mutex;
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use hil::compare::{
-    robustness, robustness_markdown, run_all, run_without_seat_controller, table_json,
-    sensor_state_markdown, table_markdown, Bench, LawResult, Provenance,
+    robustness, robustness_markdown, run_all, run_without_seat_controller, sensor_state_markdown,
+    table_json, table_markdown, Bench, LawResult, Provenance,
 };
 use hil::latency::LatencySpec;
 use hil::load::{CpuHog, Load};

@@ -11,8 +11,12 @@ fn table_of(config: &LawConfig, table: &str) -> toml::Value {
     toml::Table::try_from(config).unwrap()[table].clone()
 }
 
+/// The `[laws]` table a tuned law's file holds: the sliding modes share `[smc]`.
 fn table_name(law: &str) -> String {
-    law.replace('-', "_")
+    match law {
+        "smc-tanh" | "smc-sat" => "smc".to_string(),
+        other => other.replace('-', "_"),
+    }
 }
 
 #[test]
@@ -47,7 +51,6 @@ fn laws_without_a_file_run_their_untuned_values() {
     for law in LawName::ALL {
         let table = match law {
             LawName::Passive => continue,
-            LawName::SmcSat | LawName::SmcTanh => "smc".to_string(),
             LawName::AnfsmcFixed => "anfsmc".to_string(),
             LawName::AnfsmcEqFixed => "anfsmc_eq".to_string(),
             other => table_name(other.as_str()),

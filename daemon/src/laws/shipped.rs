@@ -10,10 +10,11 @@ use std::sync::OnceLock;
 use super::config::LawConfig;
 
 /// The shipped tuning files: the law each tunes and its text.
-pub const FILES: [(&str, &str); 6] = [
+pub const FILES: [(&str, &str); 7] = [
     ("semi-active", include_str!("../../gains/semi-active.toml")),
     ("skyhook", include_str!("../../gains/skyhook.toml")),
     ("pid", include_str!("../../gains/pid.toml")),
+    ("smc-tanh", include_str!("../../gains/smc-tanh.toml")),
     ("lqr", include_str!("../../gains/lqr.toml")),
     ("anfsmc", include_str!("../../gains/anfsmc.toml")),
     ("anfsmc-eq", include_str!("../../gains/anfsmc-eq.toml")),

@@ -51,7 +51,8 @@ pub struct DaemonSection {
     pub control_rate_hz: f64,
     /// `fixed-rate` or `frame-triggered`.
     pub pacing: Pacing,
-    /// `state` (the STATE group) or `sensor` (the SENSOR group through the observer).
+    /// `sensor` (the SENSOR group through the observer, the default: what a car has) or
+    /// `state` (the STATE group, the car's true state: a lab oracle).
     pub measurements: Measurements,
     /// Fixed rate: how long after its STATE set arrives a cycle runs, as a share of the
     /// period. Longer tolerates more arrival jitter (a set that misses its cycle is a stale
@@ -76,7 +77,7 @@ impl Default for DaemonSection {
             controller: "anfsmc-eq".into(),
             control_rate_hz: 500.0,
             pacing: Pacing::FixedRate,
-            measurements: Measurements::State,
+            measurements: Measurements::Sensor,
             sensor_wait: 0.075,
             sensor_timeout_cycles: 3,
             recovery_cycles: 25,

@@ -19,7 +19,8 @@ use crate::frames::{
 };
 use crate::laws::{ControlLaw, LawName};
 use crate::measurement::{Command, Measurement};
-use crate::observer::{EstimateStatus, Observer};
+use crate::observer::innovation::Change;
+use crate::observer::{EstimateStatus, Observer, SensorReading};
 
 /// Cycles in a row the observer may predict through a set missing a frame (or with a
 /// rejected one) before the cycle counts as without a set.
@@ -111,6 +112,8 @@ pub struct ControllerCore {
     assembler: StateAssembler,
     sensors: SensorAssembler,
     observer: Option<Observer>,
+    observer_change: Change,
+    observer_counter: Option<u8>,
     bridged: u32,
     bridged_cycles: u64,
     encoder: CommandEncoder,
@@ -139,6 +142,8 @@ impl ControllerCore {
             assembler: StateAssembler::new(config.e2e),
             sensors: SensorAssembler::sensors(config.e2e),
             observer: None,
+            observer_change: Change::None,
+            observer_counter: None,
             bridged: 0,
             bridged_cycles: 0,
             encoder: CommandEncoder::new(),
@@ -168,11 +173,18 @@ impl ControllerCore {
     /// Swaps in a newly designed observer (SIGHUP reload); its estimate starts from rest.
     pub fn replace_observer(&mut self, observer: Observer) {
         self.observer = Some(observer);
+        self.observer_counter = None;
     }
 
     /// The observer, when the laws run from the SENSOR group.
     pub fn observer(&self) -> Option<&Observer> {
         self.observer.as_ref()
+    }
+
+    /// The sensor the observer's innovation tests flagged or cleared since the last call,
+    /// if any (the latest such change).
+    pub fn take_observer_change(&mut self) -> Change {
+        std::mem::replace(&mut self.observer_change, Change::None)
     }
 
     /// Cycles the observer predicted through a set missing a frame.
@@ -247,6 +259,10 @@ impl ControllerCore {
             Verdict::Complete => {
                 if self.observer.is_none() {
                     self.latest = self.assembler.take().0;
+                } else if let Some((older, counter)) = self.sensors.take_displaced() {
+                    // Two sets before one cycle: the older one is a reading of the car a
+                    // period earlier, so the observer takes it now rather than losing it.
+                    self.observe(&older, counter);
                 }
                 self.fresh = true;
             }
@@ -273,6 +289,7 @@ impl ControllerCore {
             if let Some(o) = &mut self.observer {
                 o.reset();
             }
+            self.observer_counter = None;
         }
         Verdict::Ignored
     }
@@ -365,30 +382,59 @@ impl ControllerCore {
     /// at most [`MAX_BRIDGED_CYCLES`] in a row. Before the first set there is nothing to
     /// predict from.
     fn estimate(&mut self) -> bool {
-        let (reading, partial) = self.sensors.take();
-        let Some(observer) = self.observer.as_mut() else {
-            return false;
-        };
+        let (reading, partial) = self.sensors.take_counted();
         match reading {
-            Some(y) => {
+            Some((y, counter)) => {
                 self.bridged = 0;
-                let estimate = observer.step(Some(&y));
-                self.latest = Some(estimate.measurement);
-                estimate.status == EstimateStatus::Updated
+                self.observe(&y, counter) == EstimateStatus::Updated
             }
-            None if self.latest.is_some() => {
+            // A set missing a frame: the car has moved on a period, so the estimate is
+            // predicted through it. A set that has not come at all is late, not lost: the
+            // estimate waits for it (the set's counter says how far to predict then).
+            None if partial && self.latest.is_some() && self.bridged < MAX_BRIDGED_CYCLES => {
+                let Some(observer) = self.observer.as_mut() else {
+                    return false;
+                };
                 let estimate = observer.step(None);
                 self.latest = Some(estimate.measurement);
-                if partial && self.bridged < MAX_BRIDGED_CYCLES {
-                    self.bridged += 1;
-                    self.bridged_cycles += 1;
-                    true
-                } else {
-                    false
-                }
+                self.observer_counter = self
+                    .observer_counter
+                    .map(|c| (c + 1) % suspension_dbc::e2e::COUNTER_MODULUS);
+                self.bridged += 1;
+                self.bridged_cycles += 1;
+                true
             }
             None => false,
         }
+    }
+
+    /// One reading through the observer (with the last command as its input), as many
+    /// periods after the estimate's as its E2E counter is past the last one's: the
+    /// estimate becomes the latest measurement, and a sensor its tests flag is counted.
+    fn observe(&mut self, y: &SensorReading, counter: u8) -> EstimateStatus {
+        let Some(observer) = self.observer.as_mut() else {
+            return EstimateStatus::Unobservable;
+        };
+        let modulus = suspension_dbc::e2e::COUNTER_MODULUS;
+        // Past half the counter's cycle the step is ambiguous: a sender that started again,
+        // not a set that late (the loop is in failsafe long before).
+        let periods = match self
+            .observer_counter
+            .map(|last| (counter + modulus - last % modulus) % modulus)
+        {
+            Some(p) if p <= modulus / 2 => p,
+            _ => 1,
+        };
+        self.observer_counter = Some(counter);
+        let estimate = observer.step_after(y, u32::from(periods));
+        self.latest = Some(estimate.measurement);
+        if estimate.change != Change::None {
+            self.observer_change = estimate.change;
+        }
+        if let Change::Flagged(_) = estimate.change {
+            self.fault(FaultKind::SensorFlagged);
+        }
+        estimate.status
     }
 
     /// The second half: the decision encoded into COMMAND frames, and the status frames on
@@ -436,6 +482,7 @@ impl ControllerCore {
             FaultKind::NoAck => fc.set_fault_count_no_ack_saturating(count),
             FaultKind::Controller => fc.set_fault_count_controller_saturating(count),
             FaultKind::BusError => fc.set_fault_count_bus_error_saturating(count),
+            FaultKind::SensorFlagged => fc.set_fault_count_sensor_flagged_saturating(count),
         };
         // The multiplexor after the value: the saturating setters select their own.
         fc.set_fault_kind_value(kind);

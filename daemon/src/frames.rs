@@ -156,7 +156,8 @@ pub struct SetAssembler<T> {
     receivers: [E2eReceiver; 4],
     counters: [Option<u8>; 4],
     current: T,
-    complete: Option<T>,
+    complete: Option<(T, u8)>,
+    displaced: Option<(T, u8)>,
     accepted: u32,
 }
 
@@ -188,6 +189,7 @@ impl<T: Copy + Default> SetAssembler<T> {
             counters: [None; 4],
             current: T::default(),
             complete: None,
+            displaced: None,
             accepted: 0,
         }
     }
@@ -202,6 +204,7 @@ impl<T: Copy + Default> SetAssembler<T> {
         self.receivers.iter_mut().for_each(E2eReceiver::reset);
         self.counters = [None; 4];
         self.complete = None;
+        self.displaced = None;
         self.accepted = 0;
     }
 
@@ -220,16 +223,28 @@ impl<T: Copy + Default> SetAssembler<T> {
         self.accepted = self.accepted.saturating_add(1);
         if self.counters.iter().all(|c| *c == Some(counter)) {
             self.counters = [None; 4];
-            self.complete = Some(self.current);
+            self.displaced = self.complete.replace((self.current, counter));
             Verdict::Complete
         } else {
             Verdict::Accepted
         }
     }
 
+    /// The complete set the one just completed replaced before it was taken (sets arriving
+    /// faster than the cycles take them: a burst after a stall), with its E2E counter, once.
+    pub fn take_displaced(&mut self) -> Option<(T, u8)> {
+        self.displaced.take()
+    }
+
     /// The last complete set, once; and whether any frame of the group was accepted since
     /// the last call (a partial set).
     pub fn take(&mut self) -> (Option<T>, bool) {
+        let (set, partial) = self.take_counted();
+        (set.map(|(set, _)| set), partial)
+    }
+
+    /// [`Self::take`] with the set's E2E counter (0..=14, one step a period).
+    pub fn take_counted(&mut self) -> (Option<(T, u8)>, bool) {
         let accepted = std::mem::take(&mut self.accepted) > 0;
         (self.complete.take(), accepted)
     }

@@ -35,9 +35,9 @@ struct Cli {
     /// Run a cycle when each set is complete instead of on a fixed rate (lockstep).
     #[arg(long)]
     frame_triggered: bool,
-    /// Measurement frames the laws run from (overrides daemon.measurements): `state` (the
-    /// car's full state, a lab oracle) or `sensor` (ride heights, hub accelerometers, body
-    /// IMU and seat sensors through the observer).
+    /// Measurement frames the laws run from (overrides daemon.measurements, default
+    /// `sensor`): `sensor` (ride heights, hub accelerometers, body IMU and seat sensors
+    /// through the observer) or `state` (the car's full state, a lab oracle).
     #[arg(long, value_name = "GROUP", value_parser = ["state", "sensor"])]
     measurements: Option<String>,
     /// Log as JSON lines.

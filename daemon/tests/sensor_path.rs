@@ -8,12 +8,16 @@
 use canbus::CanFrame;
 use plant_emulator::node::{Measurements, PlantNode};
 use plant_emulator::road::{Drive, RoadSpec};
+use plant_emulator::sensor_faults::FaultPlan;
+use plant_emulator::sensor_noise::{SensorModel, SensorNoise};
 use plant_emulator::sim::Simulation;
 use plant_emulator::{Car, CarParams};
 use suspd::controller::{ControllerCore, CoreConfig, DaemonState, MAX_BRIDGED_CYCLES};
+use suspd::frames::FaultKind;
 use suspd::laws::{build, LawConfig, LawName};
 use suspd::observer::{Observer, ObserverConfig};
 use suspd::Vehicle;
+use suspension_dbc::Message;
 
 const DT: f64 = 0.002;
 
@@ -153,4 +157,103 @@ fn on_the_state_group_a_sensor_core_stays_waiting_and_commands_nothing() {
         assert_eq!(out.state, DaemonState::WaitingForSensors);
         assert_eq!(out.command.corners, [0.0; 4]);
     }
+}
+
+#[test]
+fn sets_arriving_late_or_in_bursts_keep_control_and_flag_no_sensor() {
+    // Each pattern holds some sets back and delivers them with a later cycle's: a set late
+    // by a period now and then; a UDP bridge delivering two sets every second cycle; and
+    // suspd itself stalled for four periods now and then (no cycle runs while the car
+    // moves on, then four sets at once). The observer takes every set at its own period
+    // (its counter says which), so the estimate never falls behind the car.
+    type Pattern = (&'static str, fn(u32) -> bool, fn(u32) -> bool);
+    let patterns: [Pattern; 3] = [
+        ("one set in 50 a period late", |k| k % 50 == 25, |_| true),
+        ("two sets every second cycle", |k| k % 2 == 0, |_| true),
+        (
+            "suspd stalled 4 periods in 500",
+            |k| k % 500 < 4,
+            |k| k % 500 >= 4,
+        ),
+    ];
+    let undisturbed = {
+        let mut plant = plant(Measurements::Sensor, 10.0);
+        let mut core = core();
+        for _ in 0..5000 {
+            cycle(&mut plant, &mut core, |_| true);
+        }
+        plant.metrics()
+    };
+    for (name, held_back, runs) in patterns {
+        let mut plant = plant(Measurements::Sensor, 10.0);
+        let mut core = core();
+        let mut held: Vec<CanFrame> = Vec::new();
+        for k in 0..5000u32 {
+            let frames: Vec<CanFrame> = plant.measurement_frames().collect();
+            let disturbed = k > 600;
+            if disturbed && held_back(k) {
+                held.extend(frames);
+            } else {
+                for frame in held.drain(..).chain(frames) {
+                    core.on_frame(&frame);
+                }
+            }
+            if !disturbed || runs(k) {
+                let out = core.cycle(DT);
+                for frame in &out.command_frames {
+                    plant.on_frame(frame);
+                }
+                if disturbed {
+                    assert_eq!(out.state, DaemonState::Active, "{name}: cycle {k}");
+                }
+            }
+            plant.advance();
+        }
+        assert_eq!(core.failsafe_entries(), 0, "{name}");
+        assert_eq!(core.faults().get(FaultKind::SensorFlagged), 0, "{name}");
+        let m = plant.metrics();
+        for (ours, theirs, figure) in [
+            (m.seat.rms_acc, undisturbed.seat.rms_acc, "seat acc"),
+            (m.heave.rms_acc, undisturbed.heave.rms_acc, "heave acc"),
+            (m.pitch.rms_acc, undisturbed.pitch.rms_acc, "pitch acc"),
+            (m.roll.rms_acc, undisturbed.roll.rms_acc, "roll acc"),
+        ] {
+            eprintln!("{name}: {figure} {:+.2} %", 100.0 * (ours / theirs - 1.0));
+            assert!(
+                (ours / theirs - 1.0).abs() < 0.05,
+                "{name}: {figure} {ours} vs {theirs}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_sensor_its_test_flags_is_counted_and_reported_on_the_bus() {
+    let params = CarParams::default();
+    let fault = "ride_fl:gain@3".parse().unwrap();
+    let sensors = SensorModel::new(
+        &params.sensors,
+        SensorNoise::On,
+        FaultPlan::new(vec![fault]),
+    );
+    let mut plant = plant(Measurements::Sensor, 5.0).with_sensor_model(sensors);
+    let mut core = core();
+    let mut reported = 0.0f64;
+    for _ in 0..2500 {
+        let out = cycle(&mut plant, &mut core, |_| true);
+        for frame in out.status_frames.iter().flatten() {
+            if let Ok(Message::SuspdFaultCounts(fc)) = Message::from_frame(frame) {
+                if fc.fault_kind_value() == Some(suspension_dbc::FaultKind::SensorFlagged) {
+                    reported = reported.max(fc.fault_count_sensor_flagged().unwrap());
+                }
+            }
+        }
+    }
+    let counted = core.faults().get(FaultKind::SensorFlagged);
+    assert!(counted >= 1, "the faulty ride height was not flagged");
+    assert!(
+        core.observer().unwrap().flag_counts()[0] >= 1,
+        "flagged as itself"
+    );
+    assert_eq!(reported, counted as f64, "FAULT_COUNTS carries the count");
 }

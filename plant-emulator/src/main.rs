@@ -103,10 +103,10 @@ enum Command {
         /// controller's heartbeat has been steadily ACTIVE, waiting at most SECONDS.
         #[arg(long, value_name = "SECONDS", conflicts_with = "lockstep")]
         arm_timeout: Option<f64>,
-        /// Measurement frames to publish: `state` (the full state, what suspd reads) or
-        /// `sensor` (ride heights, hub accelerations, body IMU, seat sensors, for a
-        /// controller with its own state observer).
-        #[arg(long, value_enum, default_value_t = MeasurementsArg::State)]
+        /// Measurement frames to publish: `sensor` (ride heights, hub accelerations, body
+        /// IMU, seat sensors: what a car has, and what suspd reads by default) or `state`
+        /// (the car's full state, a lab oracle).
+        #[arg(long, value_enum, default_value_t = MeasurementsArg::Sensor)]
         measurements: MeasurementsArg,
         /// SENSOR group only: `on` adds the `[sensors]` noise, offsets and bias drift of the
         /// params file; `off` gives ideal sensors.

@@ -337,6 +337,8 @@ fn echo_stage(
     let mut emulator_cmd = Command::new(spec.bin_dir.join("plant-emulator"));
     emulator_cmd
         .args(["run", "--bus", &emulator_bus, "--road", "paper-bumps"])
+        // The echo peer answers STATE sets, as suspd does in its stages.
+        .args(["--measurements", "state"])
         .args(["--duration", &seconds.to_string()])
         .args(["--rate", &spec.rate_hz.to_string()])
         .args(spec.realtime.emulator_args())

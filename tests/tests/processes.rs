@@ -13,6 +13,7 @@ use hil::compare::Bench;
 use hil::hil_run::{choose_bus, kill_term, run, sibling_binaries, HilRun};
 use hil::realtime::RealtimePlan;
 use plant_emulator::road::RoadSpec;
+use suspd::config::Measurements;
 use suspd::laws::LawName;
 use suspension_dbc::{CmdMode, Message};
 
@@ -30,9 +31,10 @@ fn out_dir(name: &str) -> PathBuf {
     dir
 }
 
+/// `hil run`'s defaults: the SENSOR group through suspd's observer.
 fn spec(name: &str, lockstep: bool, duration: Option<f64>) -> HilRun {
     HilRun {
-        measurements: "state".into(),
+        measurements: "sensor".into(),
         controller: "anfsmc-eq".into(),
         road: "paper-bumps".into(),
         speed: 20.0,
@@ -48,8 +50,9 @@ fn spec(name: &str, lockstep: bool, duration: Option<f64>) -> HilRun {
     }
 }
 
-fn in_process(duration: Option<f64>) -> serde_json::Value {
-    let bench = Bench::new(RoadSpec::PaperBumps, 20.0, 1, duration).unwrap();
+fn in_process(duration: Option<f64>, measurements: Measurements) -> serde_json::Value {
+    let mut bench = Bench::new(RoadSpec::PaperBumps, 20.0, 1, duration).unwrap();
+    bench.measurements = measurements;
     serde_json::to_value(
         hil::lockstep::run(&bench.spec(LawName::AnfsmcEq), |_| {})
             .unwrap()
@@ -69,14 +72,15 @@ fn serial() -> std::sync::MutexGuard<'static, ()> {
 #[test]
 fn lockstep_between_processes_matches_the_in_process_loop_byte_for_byte() {
     let _serial = serial();
-    let spec = spec("run-lockstep", true, None);
+    let mut spec = spec("run-lockstep", true, None);
+    spec.measurements = "state".into();
     let report =
         serde_json::to_value(run(&spec, choose_bus(Some("udp")).unwrap(), |_| {}).unwrap())
             .unwrap();
     assert_eq!(report["mode"], "lockstep");
     assert!(report["bus"].as_str().unwrap().contains("UDP"));
     let ours = serde_json::to_string(&report["metrics"]).unwrap();
-    let reference = serde_json::to_string(&in_process(None)).unwrap();
+    let reference = serde_json::to_string(&in_process(None, Measurements::State)).unwrap();
     assert_eq!(ours, reference);
     assert_eq!(report["faults"]["failsafe_entries"], 0);
     for file in ["report.json", "can.log", "states.csv", "metrics.json"] {
@@ -96,19 +100,11 @@ fn lockstep_on_the_sensor_path_between_processes_matches_the_in_process_loop_byt
     // The emulator's sensors (noise on, seeded) and suspd's observer, as two processes over
     // UDP and in one: the same readings, estimates and commands to the last bit.
     let _serial = serial();
-    let mut spec = spec("run-lockstep-sensor", true, Some(6.0));
-    spec.measurements = "sensor".into();
+    let spec = spec("run-lockstep-sensor", true, Some(6.0));
     let report =
         serde_json::to_value(run(&spec, choose_bus(Some("udp")).unwrap(), |_| {}).unwrap())
             .unwrap();
-    let mut bench = Bench::new(RoadSpec::PaperBumps, 20.0, 1, Some(6.0)).unwrap();
-    bench.measurements = suspd::config::Measurements::Sensor;
-    let reference = serde_json::to_value(
-        hil::lockstep::run(&bench.spec(LawName::AnfsmcEq), |_| {})
-            .unwrap()
-            .metrics,
-    )
-    .unwrap();
+    let reference = in_process(Some(6.0), Measurements::Sensor);
     assert_eq!(
         serde_json::to_string(&report["metrics"]).unwrap(),
         serde_json::to_string(&reference).unwrap()
@@ -120,7 +116,7 @@ fn lockstep_on_the_sensor_path_between_processes_matches_the_in_process_loop_byt
     // And it is not the full-state run: the observer's estimate is not the state.
     assert_ne!(
         serde_json::to_string(&report["metrics"]).unwrap(),
-        serde_json::to_string(&in_process(Some(6.0))).unwrap()
+        serde_json::to_string(&in_process(Some(6.0), Measurements::State)).unwrap()
     );
 }
 
@@ -137,7 +133,7 @@ fn real_time_between_processes_has_at_most_one_failsafe_and_without_one_stays_wi
         (6.0..8.0).contains(&wall),
         "a 6 s road takes 6 s of wall time, took {wall:.2} s"
     );
-    let reference = in_process(Some(6.0));
+    let reference = in_process(Some(6.0), Measurements::Sensor);
     let m = &report["metrics"];
     // Both processes run at SCHED_FIFO where permitted. A failsafe on the road means suspd
     // had no valid set for three cycles (6 ms): one host stall of that length in a 6 s run
@@ -520,6 +516,7 @@ fn an_emulator_publishing_the_sensor_group_gets_a_clear_warning_not_control() {
     let _serial = serial();
     let bins = sibling_binaries().unwrap();
     let (daemon_bus, emulator_bus, _) = choose_bus(Some("udp")).unwrap();
+    // suspd told to read the STATE group (its default is the SENSOR group).
     let daemon = sensor_faults::start_suspd_logging_to(&daemon_bus, "anfsmc", Stdio::piped());
     let emulator = Command::new(bins.join("plant-emulator"))
         .args(["run", "--bus", &emulator_bus, "--measurements", "sensor"])
@@ -540,6 +537,45 @@ fn an_emulator_publishing_the_sensor_group_gets_a_clear_warning_not_control() {
     );
     assert_eq!(
         log.matches("SENSOR-group frames").count(),
+        1,
+        "warned once: {log}"
+    );
+}
+
+#[test]
+fn suspd_by_default_reads_the_sensor_group_and_warns_once_of_state_frames() {
+    let _serial = serial();
+    let bins = sibling_binaries().unwrap();
+    let (daemon_bus, emulator_bus, _) = choose_bus(Some("udp")).unwrap();
+    // No --measurements and no config file: the default.
+    let mut daemon = Command::new(bins.join("suspd"))
+        .args(["--bus", &daemon_bus, "--controller", "anfsmc"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut ready = String::new();
+    let stdout = daemon.stdout.take().unwrap();
+    std::io::BufRead::read_line(&mut std::io::BufReader::new(stdout), &mut ready).unwrap();
+    assert_eq!(ready.trim(), "ready");
+    let emulator = Command::new(bins.join("plant-emulator"))
+        .args(["run", "--bus", &emulator_bus, "--measurements", "state"])
+        .args(["--road", "step:0.05:0.1", "--duration", "0.5"])
+        .output()
+        .unwrap();
+    assert!(emulator.status.success());
+    let summary: serde_json::Value = serde_json::from_slice(&emulator.stdout).unwrap();
+    assert_eq!(summary["metrics"]["force_peak"], 0.0, "{summary}");
+    kill_term(&daemon);
+    let out = daemon.wait_with_output().unwrap();
+    assert!(out.status.success());
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        log.contains("STATE-group frames on the bus: this suspd reads the SENSOR group"),
+        "{log}"
+    );
+    assert_eq!(
+        log.matches("STATE-group frames").count(),
         1,
         "warned once: {log}"
     );
@@ -672,7 +708,7 @@ fn under_a_cpu_hog_at_real_time_priority_the_demo_has_at_most_one_failsafe_and_f
         let _hog = hil::load::CpuHog::start(hil::load::Load::Cpu, &spec.out).unwrap();
         serde_json::to_value(run(&spec, choose_bus(Some("udp")).unwrap(), |_| {}).unwrap()).unwrap()
     };
-    let reference = in_process(None);
+    let reference = in_process(None, Measurements::Sensor);
     // With every hot thread at SCHED_FIFO and car and controller on one CPU, the hog
     // (default scheduler) cannot delay the loop: without real time the same run logs 23-65
     // failsafe entries and 255-576 cycles without a fresh set, with it 0 and at most 39.

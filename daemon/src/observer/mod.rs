@@ -215,13 +215,32 @@ impl Observer {
     /// One cycle: predict from the last command, then update with `reading` when there is
     /// one (its χ² tests first).
     pub fn step(&mut self, reading: Option<&SensorReading>) -> Estimate {
+        match reading {
+            Some(y) => self.step_after(y, 1),
+            None => {
+                self.x = self.predicted();
+                self.predicted_cycles += 1;
+                self.estimate(EstimateStatus::Predicted, Change::None)
+            }
+        }
+    }
+
+    fn predicted(&self) -> SVector<f64, NX> {
         let design = &self.table[self.current];
-        let prior = design.model.phi * self.x + design.model.gamma * self.input;
-        let Some(y) = reading else {
-            self.x = prior;
-            self.predicted_cycles += 1;
-            return self.estimate(EstimateStatus::Predicted, Change::None);
-        };
+        design.model.phi * self.x + design.model.gamma * self.input
+    }
+
+    /// A reading taken `periods` control periods after the one the estimate stands at:
+    /// predicted through the periods between (the sets of those periods were late or
+    /// lost), then updated. 0 updates the estimate where it stands (a set completed after
+    /// the observer had predicted through it).
+    pub fn step_after(&mut self, y: &SensorReading, periods: u32) -> Estimate {
+        let design = &self.table[self.current];
+        let mut prior = self.x;
+        for _ in 0..periods {
+            prior = design.model.phi * prior + design.model.gamma * self.input;
+        }
+        self.predicted_cycles += u64::from(periods.saturating_sub(1));
         let predicted = design.model.c * prior;
         let nu: [f64; NY] = std::array::from_fn(|i| y[i] - predicted[i]);
         let fitted = design.model.fitted;

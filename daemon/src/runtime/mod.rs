@@ -34,6 +34,8 @@ use crate::config::{Config, ConfigError, Measurements, Pacing, Settings};
 use crate::controller::{ControllerCore, CoreConfig, DaemonState};
 use crate::frames::{FaultKind, Verdict};
 use crate::laws;
+use crate::observer::innovation::Change;
+use crate::observer::model::sensor;
 use receive::{receive_loop, BusReader, Stamped};
 use schedule::{Clock, Monotonic, Schedule};
 use stats::{
@@ -165,6 +167,8 @@ pub(crate) enum Telemetry {
     UnreadGroupSeen(u16, FrameGroup),
     /// A real-time option a thread could not apply.
     Realtime(String),
+    /// The observer's innovation tests flagged (or cleared) a sensor.
+    SensorTest(Change),
 }
 
 /// Where the control thread takes its frames from.
@@ -212,6 +216,15 @@ fn telemetry_loop(events: Receiver<Telemetry>) {
             }
             Telemetry::BusError(e) => tracing::error!(error = %e, "bus receive"),
             Telemetry::Realtime(warning) => tracing::warn!("{warning}"),
+            Telemetry::SensorTest(Change::Flagged(i)) => tracing::warn!(
+                sensor = sensor::NAMES[i],
+                "sensor flagged by its innovation test: left out of the observer's update"
+            ),
+            Telemetry::SensorTest(Change::Cleared(i)) => tracing::info!(
+                sensor = sensor::NAMES[i],
+                "sensor cleared: used by the observer again"
+            ),
+            Telemetry::SensorTest(Change::None) => {}
             Telemetry::UnreadGroupSeen(id, FrameGroup::Sensor) => tracing::warn!(
                 id = format!("{id:#05x}"),
                 "SENSOR-group frames on the bus: this suspd reads the STATE group (start the emulator with --measurements state, or suspd with measurements = \"sensor\")"
@@ -388,6 +401,10 @@ pub fn run(
         }
         if let Err(e) = result {
             let _ = telemetry_tx.try_send(Telemetry::BusError(e.to_string()));
+        }
+        let change = core.take_observer_change();
+        if change != Change::None {
+            let _ = telemetry_tx.try_send(Telemetry::SensorTest(change));
         }
         if out.state != last_state {
             let _ = telemetry_tx.try_send(Telemetry::State(out.state, core.cycles()));

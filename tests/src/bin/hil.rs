@@ -182,9 +182,10 @@ struct RunArgs {
     /// Wait for each command before stepping (as fast as the two processes go).
     #[arg(long)]
     lockstep: bool,
-    /// `state`: the emulator publishes the car's full state and suspd's laws read it (a lab
-    /// oracle); `sensor`: it publishes its sensors (noise on) and suspd runs its observer.
-    #[arg(long, value_parser = ["state", "sensor"], default_value = "state")]
+    /// `sensor`: the emulator publishes its sensors (noise on) and suspd runs its observer
+    /// (what a car has); `state`: it publishes the car's full state and suspd's laws read
+    /// it (a lab oracle).
+    #[arg(long, value_parser = ["sensor", "state"], default_value = "sensor")]
     measurements: String,
     /// vcan0, can0, udp (loopback) or udp:LOCAL,PEER for suspd's side; default: vcan0 if up, else udp.
     #[arg(long)]

@@ -23,8 +23,15 @@ pub fn start_suspd_logging_to(bus: &str, law: &str, log: Stdio) -> Child {
 
 /// suspd with more arguments (real-time options, say), its log going to `log`.
 pub fn start_suspd_with(bus: &str, law: &str, extra: &[String], log: Stdio) -> Child {
+    // These chassis play the STATE group unless told otherwise.
+    let group: &[&str] = if extra.iter().any(|a| a == "--measurements") {
+        &[]
+    } else {
+        &["--measurements", "state"]
+    };
     let mut daemon = Command::new(sibling_binaries().unwrap().join("suspd"))
         .args(["--bus", bus, "--controller", law])
+        .args(group)
         .args(extra)
         .stdout(Stdio::piped())
         .stderr(log)

@@ -40,6 +40,9 @@ const RATES: [(usize, &str); 4] = [
     (12, "seat rate"),
 ];
 
+/// The state indices of the seat, body heave, pitch and roll displacements.
+const DISPLACEMENTS: [(usize, &str); 4] = [(4, "seat"), (5, "heave"), (6, "pitch"), (7, "roll")];
+
 #[derive(Debug)]
 struct Run {
     /// RMS of estimate minus high-passed truth, per state.
@@ -148,6 +151,15 @@ fn on_a_training_road_the_estimated_rates_and_deflections_follow_the_car() {
         }
         for (c, e) in r.deflection_error.iter().enumerate() {
             assert!(*e <= 0.001, "{law:?} deflection {c}: {e} m RMS");
+        }
+        // The displacements are not held to a bound (see the README): printed for the record.
+        for (i, name) in DISPLACEMENTS {
+            eprintln!(
+                "{law:?} {name}: error {:.5}, passive {:.5} ({:.1} %)",
+                r.error[i],
+                passive.truth[i],
+                100.0 * r.error[i] / passive.truth[i]
+            );
         }
     }
 }

@@ -12,7 +12,7 @@ use std::collections::BTreeSet;
 use std::fmt::Write as _;
 
 /// The frame groups of the wire contract, in the order of the DBC's `FrameGroup` enum.
-const FRAME_GROUPS: [&str; 4] = ["Command", "State", "Sensor", "Status"];
+const FRAME_GROUPS: [&str; 5] = ["Command", "State", "Sensor", "Status", "Chassis"];
 
 struct SignalPlan {
     name: String,

@@ -10,7 +10,9 @@
 
 use canbus::{BusEvent, CanFault, CanFrame};
 use suspension_dbc::e2e::{E2eConfig, E2eReceiver, E2eSender};
-use suspension_dbc::{EmuRunState, EmuStatus, Message, SuspdFaultCounts, SuspdHeartbeat};
+use suspension_dbc::{
+    EmuRunState, EmuStatus, Message, SuspdFaultCounts, SuspdHeartbeat, VehicleSpeed,
+};
 
 use crate::bus_faults::fault_kinds;
 use crate::frames::{
@@ -52,6 +54,19 @@ impl Default for CoreConfig {
             e2e: E2eConfig::default(),
         }
     }
+}
+
+/// Status periods without a valid VEHICLE_SPEED frame before the observer falls back to its
+/// configured speed (the frame comes every status period: 100 ms at 500 Hz).
+pub const SPEED_TIMEOUT_PERIODS: u32 = 5;
+
+/// Where the observer's speed comes from, when that changes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SpeedSource {
+    /// VEHICLE_SPEED frames, at this speed (m/s).
+    Bus(f64),
+    /// None for [`SPEED_TIMEOUT_PERIODS`] status periods: `observer.fallback_speed` (m/s).
+    Fallback(f64),
 }
 
 /// Counts of every fault kind since start.
@@ -114,6 +129,10 @@ pub struct ControllerCore {
     observer: Option<Observer>,
     observer_change: Change,
     observer_counter: Option<u8>,
+    speed_rx: E2eReceiver,
+    since_speed: u32,
+    speed_from_bus: bool,
+    speed_change: Option<SpeedSource>,
     bridged: u32,
     bridged_cycles: u64,
     encoder: CommandEncoder,
@@ -144,6 +163,10 @@ impl ControllerCore {
             observer: None,
             observer_change: Change::None,
             observer_counter: None,
+            speed_rx: E2eReceiver::new(config.e2e),
+            since_speed: 0,
+            speed_from_bus: false,
+            speed_change: None,
             bridged: 0,
             bridged_cycles: 0,
             encoder: CommandEncoder::new(),
@@ -251,6 +274,7 @@ impl ControllerCore {
     pub fn on_frame(&mut self, frame: &CanFrame) -> Verdict {
         let verdict = match Message::from_frame(frame) {
             Ok(Message::EmuStatus(status)) => self.on_emulator_status(&status),
+            Ok(Message::VehicleSpeed(speed)) => self.on_vehicle_speed(&speed),
             Ok(message) if self.observer.is_some() => self.sensors.accept_message(&message),
             Ok(message) => self.assembler.accept_message(&message),
             Err(e) => Verdict::Rejected(decode_fault(&e)),
@@ -292,6 +316,46 @@ impl ControllerCore {
             self.observer_counter = None;
         }
         Verdict::Ignored
+    }
+
+    /// The vehicle speed, once it has passed E2E and range checks: the observer's gains
+    /// follow it (the nearest speed of its table).
+    fn on_vehicle_speed(&mut self, frame: &VehicleSpeed) -> Verdict {
+        if let Err(kind) = check_payload(&mut self.speed_rx, VehicleSpeed::SPEC, frame.bytes()) {
+            return Verdict::Rejected(kind);
+        }
+        let speed = frame.vehicle_speed();
+        let Some(observer) = self.observer.as_mut() else {
+            return Verdict::Ignored;
+        };
+        observer.set_speed(speed);
+        self.since_speed = 0;
+        if !self.speed_from_bus {
+            self.speed_from_bus = true;
+            self.speed_change = Some(SpeedSource::Bus(speed));
+        }
+        Verdict::Ignored
+    }
+
+    /// One cycle of the speed's age: after [`SPEED_TIMEOUT_PERIODS`] status periods
+    /// without a frame (or from the start), the observer's configured speed.
+    fn age_speed(&mut self) {
+        let Some(observer) = self.observer.as_mut() else {
+            return;
+        };
+        self.since_speed = self.since_speed.saturating_add(1);
+        let limit = SPEED_TIMEOUT_PERIODS * self.config.status_period_cycles.max(1);
+        if self.since_speed == limit {
+            let fallback = observer.fallback_speed();
+            observer.set_speed(fallback);
+            self.speed_from_bus = false;
+            self.speed_change = Some(SpeedSource::Fallback(fallback));
+        }
+    }
+
+    /// Where the observer's speed came from, if that changed since the last call.
+    pub fn take_speed_change(&mut self) -> Option<SpeedSource> {
+        self.speed_change.take()
     }
 
     /// A CAN error frame: each class it reports is counted; bus-off sends the core to
@@ -361,6 +425,7 @@ impl ControllerCore {
     /// The first half of a cycle: the state machine moves on and the law runs (zero force
     /// unless ACTIVE).
     pub fn decide(&mut self, dt: f64) -> Decision {
+        self.age_speed();
         if self.observer.is_some() {
             self.fresh = self.estimate();
         }

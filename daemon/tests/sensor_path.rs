@@ -257,3 +257,41 @@ fn a_sensor_its_test_flags_is_counted_and_reported_on_the_bus() {
     );
     assert_eq!(reported, counted as f64, "FAULT_COUNTS carries the count");
 }
+
+#[test]
+fn vehicle_speed_frames_choose_the_observers_gains_and_their_silence_the_fallback() {
+    use suspd::controller::{SpeedSource, SPEED_TIMEOUT_PERIODS};
+    let mut plant = plant(Measurements::Sensor, 4.0).with_vehicle_speed(30.0);
+    let mut core = core();
+    assert_eq!(
+        core.observer().unwrap().design_speed(),
+        20.0,
+        "the fallback"
+    );
+    // A damaged frame is counted and changes nothing.
+    let mut bad = plant.vehicle_speed_frame().data().to_vec();
+    bad[0] ^= 0x01;
+    let bad = CanFrame::new(
+        canbus::CanId::Standard(suspension_dbc::VehicleSpeed::ID),
+        &bad,
+    )
+    .unwrap();
+    core.on_frame(&bad);
+    assert_eq!(core.faults().get(FaultKind::BadCrc), 1);
+    assert_eq!(core.observer().unwrap().design_speed(), 20.0);
+    core.on_frame(&plant.vehicle_speed_frame());
+    assert_eq!(core.observer().unwrap().design_speed(), 30.0);
+    assert_eq!(core.take_speed_change(), Some(SpeedSource::Bus(30.0)));
+    // The frames stop: the configured speed after five status periods, said once.
+    let limit = SPEED_TIMEOUT_PERIODS * CoreConfig::default().status_period_cycles;
+    for k in 1..=limit + 20 {
+        cycle(&mut plant, &mut core, |_| true);
+        let change = core.take_speed_change();
+        if k == limit {
+            assert_eq!(change, Some(SpeedSource::Fallback(20.0)), "cycle {k}");
+            assert_eq!(core.observer().unwrap().design_speed(), 20.0);
+        } else {
+            assert_eq!(change, None, "cycle {k}");
+        }
+    }
+}

@@ -25,8 +25,10 @@ impl MeasurementGroup {
     fn includes(self, group: FrameGroup) -> bool {
         matches!(
             (self, group),
-            (_, FrameGroup::Command | FrameGroup::Status)
-                | (MeasurementGroup::State, FrameGroup::State)
+            (
+                _,
+                FrameGroup::Command | FrameGroup::Status | FrameGroup::Chassis
+            ) | (MeasurementGroup::State, FrameGroup::State)
                 | (MeasurementGroup::Sensor, FrameGroup::Sensor)
         )
     }
@@ -36,7 +38,7 @@ impl MeasurementGroup {
 /// frames at their own GenMsgCycleTime.
 pub fn frame_rate_hz(spec: &MessageSpec, control_rate_hz: f64) -> f64 {
     match spec.group {
-        FrameGroup::Status => 1000.0 / f64::from(spec.cycle_time_ms),
+        FrameGroup::Status | FrameGroup::Chassis => 1000.0 / f64::from(spec.cycle_time_ms),
         _ => control_rate_hz,
     }
 }

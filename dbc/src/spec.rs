@@ -15,6 +15,9 @@ pub enum FrameGroup {
     Sensor,
     /// Heartbeats and counters at their own slower cycle times.
     Status,
+    /// Vehicle data other modules send at their own cycle times (the vehicle speed), in
+    /// either measurement mode.
+    Chassis,
 }
 
 /// One signal of a message: where it sits and how raw maps to physical.

@@ -26,8 +26,9 @@ fn one_control_cycle_at_500_hz_fits_half_of_1_mbit() {
         100.0 * load
     );
     assert!(load <= 0.5, "bus load {load}");
-    // Four measurement frames + two command frames per cycle, plus three 50 Hz status frames.
-    assert_eq!(state, 135.0 * (6.0 * 500.0 + 3.0 * 50.0));
+    // Four measurement frames + two command frames per cycle, plus three 50 Hz status frames
+    // and the 50 Hz vehicle speed.
+    assert_eq!(state, 135.0 * (6.0 * 500.0 + 4.0 * 50.0));
 }
 
 #[test]

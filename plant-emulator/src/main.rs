@@ -259,6 +259,7 @@ fn try_main() -> Result<()> {
                 Default::default(),
             )
             .with_sensor_model(sensors)
+            .with_vehicle_speed(speed)
             .with_measurements(match measurements {
                 MeasurementsArg::State => plant_emulator::node::Measurements::State,
                 MeasurementsArg::Sensor => plant_emulator::node::Measurements::Sensor,

@@ -10,7 +10,7 @@ use crate::sensor_noise::{SensorModel, SensorNoise};
 use crate::sim::Simulation;
 use canbus::CanFrame;
 use suspension_dbc::e2e::{E2eConfig, E2eSender};
-use suspension_dbc::{EmuMode, EmuRunState, EmuStatus, SensorGroup};
+use suspension_dbc::{EmuMode, EmuRunState, EmuStatus, SensorGroup, VehicleSpeed};
 
 /// What a cycle of plant steps saw.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -39,6 +39,8 @@ pub struct PlantNode {
     measurements: Measurements,
     commands: CommandDecoder,
     status_e2e: E2eSender,
+    vehicle_speed: f64,
+    speed_e2e: E2eSender,
     steps_per_cycle: u64,
     lockstep: bool,
     commands_applied: u64,
@@ -60,6 +62,8 @@ impl PlantNode {
             measurements: Measurements::State,
             commands: CommandDecoder::new(e2e),
             status_e2e: E2eSender::new(),
+            vehicle_speed: 0.0,
+            speed_e2e: E2eSender::new(),
             steps_per_cycle: steps_per_cycle.max(1),
             lockstep,
             commands_applied: 0,
@@ -97,6 +101,21 @@ impl PlantNode {
     pub fn with_sensor_model(mut self, model: SensorModel) -> Self {
         self.sensor_model = model;
         self
+    }
+
+    /// The speed over ground the VEHICLE_SPEED frame reports, m/s (the drive's).
+    pub fn with_vehicle_speed(mut self, speed: f64) -> Self {
+        self.vehicle_speed = speed;
+        self
+    }
+
+    /// The VEHICLE_SPEED frame (on a car the brake or ESC module sends it).
+    pub fn vehicle_speed_frame(&mut self) -> CanFrame {
+        let mut frame = VehicleSpeed::new();
+        frame.set_vehicle_speed_saturating(self.vehicle_speed);
+        self.speed_e2e
+            .protect(VehicleSpeed::SPEC, frame.bytes_mut());
+        frame.to_frame()
     }
 
     /// The sensors.

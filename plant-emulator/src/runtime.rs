@@ -342,6 +342,7 @@ pub fn run(
         let mut frames: Vec<CanFrame> = node.measurement_frames().collect();
         if cycle % 10 == 0 {
             frames.push(node.status_frame(false));
+            frames.push(node.vehicle_speed_frame());
         }
         sent_at = Instant::now();
         awaiting = true;

@@ -152,7 +152,8 @@ pub fn run(spec: &RunSpec, mut progress: impl FnMut(f64)) -> Result<RunOutcome, 
     let sim = Simulation::new(car, road);
     let dt = 1.0 / spec.control_rate_hz;
     let steps_per_cycle = (dt / sim.dt()).round().max(1.0) as u64;
-    let mut plant = PlantNode::new(sim, steps_per_cycle, true, E2eConfig::default());
+    let mut plant = PlantNode::new(sim, steps_per_cycle, true, E2eConfig::default())
+        .with_vehicle_speed(spec.drive.speed);
     let law = laws::build(law_name, &spec.laws, &spec.vehicle, dt)?;
     let mut controller = ControllerCore::new(law, CoreConfig::default());
     if spec.measurements == Measurements::Sensor {
@@ -172,6 +173,11 @@ pub fn run(spec: &RunSpec, mut progress: impl FnMut(f64)) -> Result<RunOutcome, 
         trace.roll.push(x[ROLL]);
         for frame in plant.measurement_frames() {
             plant_port.send(&frame)?;
+        }
+        // As the emulator does: the vehicle speed every tenth cycle, after the set (so the
+        // controller reads it before the next one).
+        if cycle % 10 == 0 {
+            plant_port.send(&plant.vehicle_speed_frame())?;
         }
         while !controller.has_fresh_set() {
             let Some(received) = controller_port.recv_timeout(WAIT)? else {

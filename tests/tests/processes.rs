@@ -110,9 +110,10 @@ fn lockstep_on_the_sensor_path_between_processes_matches_the_in_process_loop_byt
         serde_json::to_string(&reference).unwrap()
     );
     assert_eq!(report["faults"]["failsafe_entries"], 0);
-    // The SENSOR group was on the wire, not STATE.
+    // The SENSOR group was on the wire, not STATE, and the vehicle speed (0x220) with it.
     let log = std::fs::read_to_string(spec.out.join("can.log")).unwrap();
     assert!(log.contains(" udp0 210#") && !log.contains(" udp0 200#"));
+    assert!(log.contains(" udp0 220#"));
     // And it is not the full-state run: the observer's estimate is not the state.
     assert_ne!(
         serde_json::to_string(&report["metrics"]).unwrap(),

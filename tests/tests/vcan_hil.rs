@@ -307,19 +307,31 @@ fn can_utils_capture_a_run_both_decoders_read_it_and_canbusload_agrees_with_the_
     eprintln!(
         "candump captured {captured} frames and reported {dropped} dropped, canbusload counted {on_the_bus}: {per_id:x?}"
     );
-    // Every frame on the bus was captured or counted as dropped by the kernel; drops (the
-    // VM's slow CPUs) are bounded at 1 %.
-    assert_eq!(
-        captured + dropped,
-        on_the_bus,
-        "candump lost frames uncounted"
+    // Every frame canbusload saw was captured or counted as dropped by the kernel; drops
+    // (the VM's slow CPUs) are bounded at 1 %. canbusload has no drop count of its own and a
+    // default socket buffer: in clean VM runs here it saw 0.3-0.4 % fewer frames than
+    // candump's kernel-checked count (up to 7 % with other load on the host), so its
+    // shortfall is bounded at 5 %, not held at zero.
+    assert!(
+        on_the_bus <= captured + dropped,
+        "canbusload saw {on_the_bus} frames, candump {captured} and {dropped} dropped"
+    );
+    assert!(
+        (captured + dropped - on_the_bus) * 20 <= captured + dropped,
+        "canbusload missed {} of {} frames",
+        captured + dropped - on_the_bus,
+        captured + dropped
     );
     assert!(
         dropped * 100 <= on_the_bus,
         "{dropped} of {on_the_bus} frames dropped by candump's socket"
     );
     assert!(captured > 6 * 3000 / 2, "{captured} frames in a 6 s run");
-    assert_eq!(per_id.len(), 9, "every message of the session: {per_id:x?}");
+    assert_eq!(
+        per_id.len(),
+        10,
+        "every message of the session: {per_id:x?}"
+    );
 
     // ...and with cantools.
     let dbc = Path::new(env!("CARGO_MANIFEST_DIR")).join("../dbc/suspension.dbc");

@@ -102,6 +102,7 @@ pub struct Observer {
     pause_deflection: f64,
     deflection_rate: [[f64; 8]; 4],
     predicted_cycles: u64,
+    fallback_speed: f64,
 }
 
 impl Observer {
@@ -140,6 +141,7 @@ impl Observer {
             pause_deflection: config.chi2_pause_travel * vehicle.rattle_space,
             deflection_rate: std::array::from_fn(|c| corner_gradient(vehicle, c)),
             predicted_cycles: 0,
+            fallback_speed: config.fallback_speed,
         };
         observer.set_speed(config.fallback_speed);
         Ok(observer)
@@ -158,6 +160,11 @@ impl Observer {
             })
             .unwrap_or(0);
         self.current = nearest;
+    }
+
+    /// The speed assumed without VEHICLE_SPEED frames (`observer.fallback_speed`), m/s.
+    pub fn fallback_speed(&self) -> f64 {
+        self.fallback_speed
     }
 
     /// The table speed whose gains are in use, m/s.

@@ -31,7 +31,7 @@ use suspension_dbc::FrameGroup;
 
 use crate::alloc_count;
 use crate::config::{Config, ConfigError, Measurements, Pacing, Settings};
-use crate::controller::{ControllerCore, CoreConfig, DaemonState};
+use crate::controller::{ControllerCore, CoreConfig, DaemonState, SpeedSource};
 use crate::frames::{FaultKind, Verdict};
 use crate::laws;
 use crate::observer::innovation::Change;
@@ -169,6 +169,8 @@ pub(crate) enum Telemetry {
     Realtime(String),
     /// The observer's innovation tests flagged (or cleared) a sensor.
     SensorTest(Change),
+    /// The observer's speed now comes from here.
+    Speed(SpeedSource),
 }
 
 /// Where the control thread takes its frames from.
@@ -225,6 +227,14 @@ fn telemetry_loop(events: Receiver<Telemetry>) {
                 "sensor cleared: used by the observer again"
             ),
             Telemetry::SensorTest(Change::None) => {}
+            Telemetry::Speed(SpeedSource::Bus(speed)) => tracing::info!(
+                speed,
+                "VEHICLE_SPEED on the bus: the observer's gains follow it"
+            ),
+            Telemetry::Speed(SpeedSource::Fallback(speed)) => tracing::warn!(
+                speed,
+                "no VEHICLE_SPEED frame for 5 status periods: the observer assumes observer.fallback_speed"
+            ),
             Telemetry::UnreadGroupSeen(id, FrameGroup::Sensor) => tracing::warn!(
                 id = format!("{id:#05x}"),
                 "SENSOR-group frames on the bus: this suspd reads the STATE group (start the emulator with --measurements state, or suspd with measurements = \"sensor\")"
@@ -401,6 +411,9 @@ pub fn run(
         }
         if let Err(e) = result {
             let _ = telemetry_tx.try_send(Telemetry::BusError(e.to_string()));
+        }
+        if let Some(source) = core.take_speed_change() {
+            let _ = telemetry_tx.try_send(Telemetry::Speed(source));
         }
         let change = core.take_observer_change();
         if change != Change::None {

@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+use crate::child::Reaped;
 use crate::realtime::RealtimePlan;
 use crate::report::Report;
 
@@ -227,7 +228,7 @@ pub fn run(
     if let Some(rate) = spec.rate_hz {
         suspd_cmd.args(["--rate", &rate.to_string()]);
     }
-    let mut suspd = suspd_cmd.spawn().map_err(io("cannot start suspd"))?;
+    let mut suspd = Reaped::new(suspd_cmd.spawn().map_err(io("cannot start suspd"))?);
     let mut ready = String::new();
     if let Some(stdout) = suspd.stdout.take() {
         BufReader::new(stdout)
@@ -277,9 +278,11 @@ pub fn run(
         emulator_cmd.args(["--arm-timeout", "30"]);
     }
     let started = Instant::now();
-    let mut emulator = emulator_cmd
-        .spawn()
-        .map_err(io("cannot start plant-emulator"))?;
+    let mut emulator = Reaped::new(
+        emulator_cmd
+            .spawn()
+            .map_err(io("cannot start plant-emulator"))?,
+    );
     let emulator_status = loop {
         if let Some(status) = emulator
             .try_wait()

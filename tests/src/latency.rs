@@ -18,7 +18,7 @@
 use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::time::Duration;
 
 use plant_emulator::runtime::RunSummary;
@@ -26,6 +26,7 @@ use serde::{Deserialize, Serialize};
 use suspd::runtime::stats::{self, log_bins, percentiles, ComputeSplit, LogBins, Percentiles};
 use suspd::runtime::{LatencyBins, Summary};
 
+use crate::child::Reaped;
 use crate::cyclictest;
 use crate::echo::EchoSummary;
 use crate::hil_run::{self, io, kill_term, log_file, wait_with_limit, HilError, HilRun};
@@ -237,25 +238,8 @@ fn present(p: Percentiles) -> Option<Percentiles> {
     (p.count > 0).then_some(p)
 }
 
-/// A stage's child, stopped when dropped if it is still running (a stage that fails part
-/// way leaves none behind).
-struct Reaped(Child);
-
-impl Drop for Reaped {
-    fn drop(&mut self) {
-        // Waited for already: its pid may belong to another process by now.
-        if let Ok(Some(_)) = self.0.try_wait() {
-            return;
-        }
-        kill_term(&self.0);
-        if wait_with_limit(&mut self.0, Duration::from_secs(3)).is_err() {
-            let _ = self.0.kill();
-        }
-    }
-}
-
 fn spawn(cmd: &mut Command, what: &str) -> Result<Reaped> {
-    Ok(Reaped(
+    Ok(Reaped::new(
         cmd.spawn().map_err(io(format!("cannot start {what}")))?,
     ))
 }
@@ -299,13 +283,13 @@ fn echo_stage(
     peer_cmd.args(spec.realtime.echo_args());
     let mut peer = spawn(&mut peer_cmd, "echo-peer")?;
     let mut ready = String::new();
-    if let Some(stdout) = peer.0.stdout.take() {
+    if let Some(stdout) = peer.stdout.take() {
         BufReader::new(stdout)
             .read_line(&mut ready)
             .map_err(io("echo-peer's stdout"))?;
     }
     if ready.trim() != "ready" {
-        let status = wait_with_limit(&mut peer.0, Duration::from_secs(2))?;
+        let status = wait_with_limit(&mut peer, Duration::from_secs(2))?;
         return Err(HilError::Process {
             name: "echo-peer",
             what: "did not start",
@@ -347,7 +331,7 @@ fn echo_stage(
         .stdout(Stdio::null())
         .stderr(log_file(dir, "emulator.log")?);
     let mut emulator = spawn(&mut emulator_cmd, "plant-emulator")?;
-    let status = wait_with_limit(&mut emulator.0, limit)?;
+    let status = wait_with_limit(&mut emulator, limit)?;
     if !status.success() {
         return Err(HilError::Process {
             name: "plant-emulator",
@@ -357,11 +341,11 @@ fn echo_stage(
         }
         .into());
     }
-    kill_term(&peer.0);
-    wait_with_limit(&mut peer.0, Duration::from_secs(5))?;
+    kill_term(&peer);
+    wait_with_limit(&mut peer, Duration::from_secs(5))?;
     let cyclictest = match cyclictest_run {
         Some(mut run) => {
-            wait_with_limit(&mut run.0, limit)?;
+            wait_with_limit(&mut run, limit)?;
             let text = std::fs::read_to_string(dir.join("cyclictest.txt"))
                 .map_err(io("cannot read cyclictest.txt"))?;
             Some(cyclictest::parse(&text)?)

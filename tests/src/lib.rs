@@ -2,6 +2,7 @@
 //!
 //! - [`lockstep`]: plant and controller exchanging real frames over the in-process bus.
 //! - [`adaptation`]: `hil adaptation`: adaptive against fixed, learning rates swept.
+//! - [`child`]: child processes stopped and reaped when their owner drops them.
 //! - [`compare`]: every law on one road: Table I, JSON, plots, robustness.
 //! - [`realtime`]: the SCHED_FIFO priorities the bench's processes run at.
 //! - [`latency`]: `hil latency`: cyclictest, an echo peer and suspd on one bus, in turn.
@@ -16,6 +17,7 @@
 //!   anchor `hil latency` measures suspd against.
 
 pub mod adaptation;
+pub mod child;
 pub mod compare;
 pub mod cyclictest;
 pub mod echo;

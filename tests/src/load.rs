@@ -2,12 +2,12 @@
 //! default scheduler, for as long as the [`CpuHog`] lives.
 
 use std::path::Path;
-use std::process::{Child, Command, Stdio};
-use std::time::Duration;
+use std::process::{Command, Stdio};
 
 use serde::{Deserialize, Serialize};
 
-use crate::hil_run::{io, kill_term, log_file, wait_with_limit, HilError};
+use crate::child::Reaped;
+use crate::hil_run::{io, log_file, HilError};
 use crate::tools::{self, MissingTool};
 
 /// Load beside the measurement.
@@ -33,7 +33,9 @@ pub enum LoadError {
 
 /// A running stress-ng, stopped when dropped.
 #[derive(Debug)]
-pub struct CpuHog(Child);
+pub struct CpuHog {
+    _stress_ng: Reaped,
+}
 
 impl CpuHog {
     /// Starts the load `load` names (none for [`Load::Off`]); its log goes to `dir`.
@@ -49,15 +51,8 @@ impl CpuHog {
             .stderr(log_file(dir, "stress-ng.log")?)
             .spawn()
             .map_err(io("cannot start stress-ng"))?;
-        Ok(Some(CpuHog(child)))
-    }
-}
-
-impl Drop for CpuHog {
-    fn drop(&mut self) {
-        kill_term(&self.0);
-        if wait_with_limit(&mut self.0, Duration::from_secs(5)).is_err() {
-            let _ = self.0.kill();
-        }
+        Ok(Some(CpuHog {
+            _stress_ng: Reaped::new(child),
+        }))
     }
 }

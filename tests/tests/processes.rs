@@ -9,6 +9,7 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use canbus::{Transport, UdpConfig, UdpTransport};
+use hil::child::Reaped;
 use hil::compare::Bench;
 use hil::hil_run::{choose_bus, kill_term, run, sibling_binaries, HilRun};
 use hil::realtime::RealtimePlan;
@@ -367,23 +368,25 @@ fn sigkill_trips_the_emulators_watchdog_and_a_restarted_suspd_takes_control_agai
         sensor_faults::start_suspd_with(&daemon_bus, "anfsmc", &plan.suspd_args(), Stdio::null())
     };
     let mut daemon = start_daemon();
-    let emulator = Command::new(bins.join("plant-emulator"))
-        .args([
-            "run",
-            "--bus",
-            &emulator_bus,
-            "--road",
-            "paper-bumps",
-            "--duration",
-            "3",
-        ])
-        .args(plan.emulator_args())
-        .arg("--out")
-        .arg(&dir)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut emulator = Reaped::new(
+        Command::new(bins.join("plant-emulator"))
+            .args([
+                "run",
+                "--bus",
+                &emulator_bus,
+                "--road",
+                "paper-bumps",
+                "--duration",
+                "3",
+            ])
+            .args(plan.emulator_args())
+            .arg("--out")
+            .arg(&dir)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
     // Kill suspd during the first bump (1-2 s), while the actuators push hard.
     std::thread::sleep(Duration::from_millis(1300));
     daemon.kill().unwrap(); // SIGKILL: no final command
@@ -518,7 +521,7 @@ fn an_emulator_publishing_the_sensor_group_gets_a_clear_warning_not_control() {
     let bins = sibling_binaries().unwrap();
     let (daemon_bus, emulator_bus, _) = choose_bus(Some("udp")).unwrap();
     // suspd told to read the STATE group (its default is the SENSOR group).
-    let daemon = sensor_faults::start_suspd_logging_to(&daemon_bus, "anfsmc", Stdio::piped());
+    let mut daemon = sensor_faults::start_suspd_logging_to(&daemon_bus, "anfsmc", Stdio::piped());
     let emulator = Command::new(bins.join("plant-emulator"))
         .args(["run", "--bus", &emulator_bus, "--measurements", "sensor"])
         .args(["--road", "step:0.05:0.1", "--duration", "0.5"])
@@ -549,12 +552,14 @@ fn suspd_by_default_reads_the_sensor_group_and_warns_once_of_state_frames() {
     let bins = sibling_binaries().unwrap();
     let (daemon_bus, emulator_bus, _) = choose_bus(Some("udp")).unwrap();
     // No --measurements and no config file: the default.
-    let mut daemon = Command::new(bins.join("suspd"))
-        .args(["--bus", &daemon_bus, "--controller", "anfsmc"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut daemon = Reaped::new(
+        Command::new(bins.join("suspd"))
+            .args(["--bus", &daemon_bus, "--controller", "anfsmc"])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
     let mut ready = String::new();
     let stdout = daemon.stdout.take().unwrap();
     std::io::BufRead::read_line(&mut std::io::BufReader::new(stdout), &mut ready).unwrap();
@@ -654,13 +659,15 @@ fn the_receive_and_control_threads_run_at_the_configured_fifo_priority() {
     let config = dir.join("rt.toml");
     std::fs::write(&config, "[realtime]\npriority = 10\n").unwrap();
     let (daemon_bus, _, _) = choose_bus(Some("udp")).unwrap();
-    let mut daemon = Command::new(sibling_binaries().unwrap().join("suspd"))
-        .args(["--bus", &daemon_bus, "--config"])
-        .arg(&config)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut daemon = Reaped::new(
+        Command::new(sibling_binaries().unwrap().join("suspd"))
+            .args(["--bus", &daemon_bus, "--config"])
+            .arg(&config)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
     let mut ready = String::new();
     std::io::BufRead::read_line(
         &mut std::io::BufReader::new(daemon.stdout.take().unwrap()),

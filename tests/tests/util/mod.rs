@@ -2,14 +2,16 @@
 
 use std::io::{BufRead, BufReader, Read};
 use std::net::{SocketAddr, UdpSocket};
-use std::process::{Child, ChildStdout, Command, Stdio};
+use std::process::{ChildStdout, Command, Stdio};
+
+use hil::child::Reaped;
 use std::time::{Duration, Instant};
 
 /// A child process whose command and output are printed when a test fails.
 pub struct Peer {
     pub name: String,
     command: String,
-    child: Child,
+    child: Reaped,
     stdout: BufReader<ChildStdout>,
     lines: Vec<String>,
 }
@@ -17,12 +19,14 @@ pub struct Peer {
 impl Peer {
     pub fn spawn(name: &str, program: &str, args: &[String]) -> Peer {
         let command = format!("{program} {}", args.join(" "));
-        let mut child = Command::new(program)
-            .args(args)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap_or_else(|e| panic!("{name}: cannot start {command}: {e}"));
+        let mut child = Reaped::new(
+            Command::new(program)
+                .args(args)
+                .stdout(Stdio::piped())
+                .stderr(Stdio::piped())
+                .spawn()
+                .unwrap_or_else(|e| panic!("{name}: cannot start {command}: {e}")),
+        );
         let stdout = BufReader::new(child.stdout.take().expect("stdout is piped"));
         Peer {
             name: name.into(),

@@ -3,40 +3,43 @@
 //! bus-specific part is how a bad frame is put on the bus (a socket write, or `cansend`).
 
 use std::collections::BTreeMap;
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use canbus::Transport;
+use hil::child::Reaped;
 use hil::hil_run::sibling_binaries;
 use suspension_dbc::e2e::protect;
 use suspension_dbc::{Message, StateBodyPos, StateBodyVel, SuspdState};
 
 /// Starts suspd on a bus and waits for its "ready" line.
-pub fn start_suspd(bus: &str, law: &str) -> Child {
+pub fn start_suspd(bus: &str, law: &str) -> Reaped {
     start_suspd_logging_to(bus, law, Stdio::null())
 }
 
 /// The same, with suspd's log (stderr) going to `log`.
-pub fn start_suspd_logging_to(bus: &str, law: &str, log: Stdio) -> Child {
+pub fn start_suspd_logging_to(bus: &str, law: &str, log: Stdio) -> Reaped {
     start_suspd_with(bus, law, &[], log)
 }
 
 /// suspd with more arguments (real-time options, say), its log going to `log`.
-pub fn start_suspd_with(bus: &str, law: &str, extra: &[String], log: Stdio) -> Child {
+pub fn start_suspd_with(bus: &str, law: &str, extra: &[String], log: Stdio) -> Reaped {
     // These chassis play the STATE group unless told otherwise.
     let group: &[&str] = if extra.iter().any(|a| a == "--measurements") {
         &[]
     } else {
         &["--measurements", "state"]
     };
-    let mut daemon = Command::new(sibling_binaries().unwrap().join("suspd"))
-        .args(["--bus", bus, "--controller", law])
-        .args(group)
-        .args(extra)
-        .stdout(Stdio::piped())
-        .stderr(log)
-        .spawn()
-        .unwrap();
+    let mut daemon = Reaped::new(
+        Command::new(sibling_binaries().unwrap().join("suspd"))
+            .args(["--bus", bus, "--controller", law])
+            .args(group)
+            .args(extra)
+            .stdout(Stdio::piped())
+            .stderr(log)
+            .spawn()
+            .unwrap(),
+    );
     let mut ready = String::new();
     let stdout = daemon.stdout.take().unwrap();
     std::io::BufRead::read_line(&mut std::io::BufReader::new(stdout), &mut ready).unwrap();

@@ -6,8 +6,10 @@
 #![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 
 use std::path::{Path, PathBuf};
+use std::process::Stdio;
 
 use canbus::SocketCanTransport;
+use hil::child::Reaped;
 use hil::compare::Bench;
 use hil::hil_run::{choose_bus, kill_term, run, sibling_binaries, wait_with_limit, HilRun};
 use hil::realtime::RealtimePlan;
@@ -140,8 +142,12 @@ fn with_suspd_on_vcan0(scenario: impl FnOnce(&mut SocketCanTransport)) {
 }
 
 fn with_law_on_vcan0(law: &str, scenario: impl FnOnce(&mut SocketCanTransport)) {
+    with_daemon_on_vcan0(sensor_faults::start_suspd("vcan0", law), scenario)
+}
+
+/// The chassis socket opened after the daemon is ready; the daemon stopped cleanly after.
+fn with_daemon_on_vcan0(mut daemon: Reaped, scenario: impl FnOnce(&mut SocketCanTransport)) {
     let mut chassis = SocketCanTransport::open("vcan0").unwrap();
-    let mut daemon = sensor_faults::start_suspd("vcan0", law);
     scenario(&mut chassis);
     kill_term(&daemon);
     assert!(daemon.wait().unwrap().success());
@@ -197,19 +203,25 @@ fn aliased_frames_on_vcan0_never_displace_genuine_ones() {
 #[ignore = "needs a real vcan0: run through tests/vcan-harness (tests/run-all does)"]
 fn error_frames_written_on_vcan0_are_counted_by_class_and_bus_off_means_failsafe() {
     // The chassis socket writes CAN_ERR_FLAG frames, as a controller driver reports faults.
-    with_suspd_on_vcan0(|chassis| {
+    // Frame-triggered: the recovery run is counted in sets, so a VM starved by its host (sets
+    // late by more than a period) cannot hold suspd in failsafe past the test's window; the
+    // timer-paced recovery is the UDP variant's and the failsafe tests'.
+    let frame_triggered = ["--frame-triggered".to_string()];
+    let daemon =
+        sensor_faults::start_suspd_with("vcan0", "anfsmc", &frame_triggered, Stdio::null());
+    with_daemon_on_vcan0(daemon, |chassis| {
         foreign_frames::error_frames_are_counted_by_class_and_bus_off_means_failsafe(chassis)
     });
 }
 
 /// A child process that ends itself, within 60 s.
-fn finish(mut child: std::process::Child, name: &str) {
+fn finish(mut child: Reaped, name: &str) {
     let status = wait_with_limit(&mut child, std::time::Duration::from_secs(60)).unwrap();
     assert!(status.success(), "{name} ended with {status}");
 }
 
 /// A child process stopped with SIGINT, as a user would with Ctrl-C.
-fn interrupt(mut child: std::process::Child, name: &str) {
+fn interrupt(mut child: Reaped, name: &str) {
     unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGINT) };
     let status = child.wait().unwrap();
     assert!(
@@ -218,12 +230,14 @@ fn interrupt(mut child: std::process::Child, name: &str) {
     );
 }
 
-fn can_utils(program: &str, args: &[&str], out: &Path) -> std::process::Child {
-    std::process::Command::new(program)
-        .args(args)
-        .stdout(std::fs::File::create(out).unwrap())
-        .spawn()
-        .unwrap_or_else(|e| panic!("{program} (can-utils): {e}"))
+fn can_utils(program: &str, args: &[&str], out: &Path) -> Reaped {
+    Reaped::new(
+        std::process::Command::new(program)
+            .args(args)
+            .stdout(std::fs::File::create(out).unwrap())
+            .spawn()
+            .unwrap_or_else(|e| panic!("{program} (can-utils): {e}")),
+    )
 }
 
 /// The cantools environment `cargo test -p suspension-dbc --test cantools` installs (the VM

@@ -166,7 +166,7 @@ pub fn error_frames_are_counted_by_class_and_bus_off_means_failsafe(bus: &mut dy
     };
     let waited = Instant::now();
     while heard.states.last() != Some(&SuspdState::Active) {
-        assert!(waited.elapsed() < Duration::from_secs(10), "never active");
+        assert!(waited.elapsed() < Duration::from_secs(30), "never active");
         sets(bus, &mut heard, 50);
     }
     let passive = CanFault::new(0x004, [0, 0x10, 0, 0, 0, 0, 0, 0]);

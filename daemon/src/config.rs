@@ -188,6 +188,8 @@ pub struct Settings {
     pub realtime: RealtimePlan,
     /// The observer, designed, when the laws run from the SENSOR group.
     pub observer: Option<crate::observer::Observer>,
+    /// Where the observer's estimates are written (`--estimate-log`), if anywhere.
+    pub estimate_log: Option<std::path::PathBuf>,
 }
 
 /// A configuration that cannot be used.
@@ -364,6 +366,7 @@ impl Config {
         };
         Ok(Settings {
             observer,
+            estimate_log: None,
             file: self,
             bus,
             law,

@@ -15,6 +15,8 @@ use suspension_dbc::{
 };
 
 use crate::bus_faults::fault_kinds;
+use crate::estimate_log::{EstimateRow, EstimateSink};
+use crate::frames::SensorSet;
 use crate::frames::{
     check_payload, decode_fault, CommandEncoder, FaultKind, SensorAssembler, StateAssembler,
     Verdict,
@@ -22,7 +24,7 @@ use crate::frames::{
 use crate::laws::{ControlLaw, LawName};
 use crate::measurement::{Command, Measurement};
 use crate::observer::innovation::Change;
-use crate::observer::{EstimateStatus, Observer, SensorReading};
+use crate::observer::{EstimateStatus, Observer};
 
 /// Cycles in a row the observer may predict through a set missing a frame (or with a
 /// rejected one) before the cycle counts as without a set.
@@ -129,6 +131,8 @@ pub struct ControllerCore {
     observer: Option<Observer>,
     observer_change: Change,
     observer_counter: Option<u8>,
+    observer_step: u32,
+    estimate_sink: Option<EstimateSink>,
     speed_rx: E2eReceiver,
     since_speed: u32,
     speed_from_bus: bool,
@@ -163,6 +167,8 @@ impl ControllerCore {
             observer: None,
             observer_change: Change::None,
             observer_counter: None,
+            observer_step: 0,
+            estimate_sink: None,
             speed_rx: E2eReceiver::new(config.e2e),
             since_speed: 0,
             speed_from_bus: false,
@@ -191,6 +197,16 @@ impl ControllerCore {
     pub fn with_observer(mut self, observer: Observer) -> Self {
         self.observer = Some(observer);
         self
+    }
+
+    /// Every estimate the observer makes from now on also goes to `sink`.
+    pub fn log_estimates(&mut self, sink: EstimateSink) {
+        self.estimate_sink = Some(sink);
+    }
+
+    /// The estimate log's sink, taken back (to close the log and read its drops).
+    pub fn take_estimate_sink(&mut self) -> Option<EstimateSink> {
+        self.estimate_sink.take()
     }
 
     /// Swaps in a newly designed observer (SIGHUP reload); its estimate starts from rest.
@@ -465,6 +481,14 @@ impl ControllerCore {
                 self.observer_counter = self
                     .observer_counter
                     .map(|c| (c + 1) % suspension_dbc::e2e::COUNTER_MODULUS);
+                self.observer_step = self.observer_step.wrapping_add(1);
+                if let Some(sink) = &mut self.estimate_sink {
+                    sink.push(EstimateRow {
+                        step: self.observer_step,
+                        status: estimate.status,
+                        state: estimate.measurement.state_vector(),
+                    });
+                }
                 self.bridged += 1;
                 self.bridged_cycles += 1;
                 true
@@ -476,7 +500,7 @@ impl ControllerCore {
     /// One reading through the observer (with the last command as its input), as many
     /// periods after the estimate's as its E2E counter is past the last one's: the
     /// estimate becomes the latest measurement, and a sensor its tests flag is counted.
-    fn observe(&mut self, y: &SensorReading, counter: u8) -> EstimateStatus {
+    fn observe(&mut self, set: &SensorSet, counter: u8) -> EstimateStatus {
         let Some(observer) = self.observer.as_mut() else {
             return EstimateStatus::Unobservable;
         };
@@ -491,8 +515,16 @@ impl ControllerCore {
             _ => 1,
         };
         self.observer_counter = Some(counter);
-        let estimate = observer.step_after(y, u32::from(periods));
+        let estimate = observer.step_after(&set.reading, u32::from(periods));
         self.latest = Some(estimate.measurement);
+        self.observer_step = set.step;
+        if let Some(sink) = &mut self.estimate_sink {
+            sink.push(EstimateRow {
+                step: set.step,
+                status: estimate.status,
+                state: estimate.measurement.state_vector(),
+            });
+        }
         if estimate.change != Change::None {
             self.observer_change = estimate.change;
         }

@@ -110,8 +110,18 @@ pub const STATE_SPECS: [&MessageSpec; 4] = [
     StateWheelVel::SPEC,
 ];
 
-/// A SENSOR message's signals folded into the reading, in the observer's sensor order.
-fn fold_sensors(message: &Message, y: &mut SensorReading) {
+/// One SENSOR set: the reading, and the chassis's step number of the sample (for logs).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SensorSet {
+    /// Every sensor, in the observer's order.
+    pub reading: SensorReading,
+    /// `SENSOR_SET_NUMBER`.
+    pub step: u32,
+}
+
+/// A SENSOR message's signals folded into the set, in the observer's sensor order.
+fn fold_sensors(message: &Message, set: &mut SensorSet) {
+    let y = &mut set.reading;
     match message {
         Message::SensorRideHeight(f) => {
             y[sensor::RIDE..sensor::RIDE + 4].copy_from_slice(&[
@@ -135,7 +145,11 @@ fn fold_sensors(message: &Message, y: &mut SensorReading) {
             y[sensor::ROLL_RATE] = f.body_roll_rate_meas();
             y[sensor::SEAT_ACCEL] = f.seat_accel();
         }
-        Message::SensorSeat(f) => y[sensor::SEAT_DEFLECTION] = f.seat_deflection(),
+        Message::SensorSeat(f) => {
+            y[sensor::SEAT_DEFLECTION] = f.seat_deflection();
+            // 32 bits unsigned on the wire: always fits.
+            set.step = u32::try_from(f.sensor_set_number_raw()).unwrap_or(0);
+        }
         _ => {}
     }
 }
@@ -164,7 +178,7 @@ pub struct SetAssembler<T> {
 /// STATE frames into measurements.
 pub type StateAssembler = SetAssembler<Measurement>;
 /// SENSOR frames into sensor readings.
-pub type SensorAssembler = SetAssembler<SensorReading>;
+pub type SensorAssembler = SetAssembler<SensorSet>;
 
 impl SetAssembler<Measurement> {
     /// The STATE group, with the receivers' E2E settings.
@@ -173,7 +187,7 @@ impl SetAssembler<Measurement> {
     }
 }
 
-impl SetAssembler<SensorReading> {
+impl SetAssembler<SensorSet> {
     /// The SENSOR group, with the receivers' E2E settings.
     pub fn sensors(e2e: E2eConfig) -> Self {
         Self::of(SENSOR_SPECS, fold_sensors, e2e)

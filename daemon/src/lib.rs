@@ -7,12 +7,14 @@
 //!   ANFSMC), allocation to the corners, saturation and rate limits.
 //! - [`vehicle`] and [`design_model`]: the controller's nominal model of the car.
 //! - [`frames`]: STATE frames in, COMMAND frames out, through the generated codec and E2E.
+//! - [`observer`]: the SENSOR group into the state the laws read; [`estimate_log`] its rows.
 
 pub mod alloc_count;
 pub mod bus_faults;
 pub mod config;
 pub mod controller;
 pub mod design_model;
+pub mod estimate_log;
 pub mod frames;
 pub mod laws;
 pub mod measurement;

@@ -46,6 +46,11 @@ struct Cli {
     /// Write the run's statistics (latency, faults) as JSON here on exit.
     #[arg(long, value_name = "FILE")]
     stats: Option<PathBuf>,
+    /// Write the observer's estimate of every sensor set here as CSV (step, status, the
+    /// sixteen states); sensor path only. Rows the writer could not keep up with are
+    /// counted in the statistics, never waited for.
+    #[arg(long, value_name = "FILE")]
+    estimate_log: Option<PathBuf>,
     /// SCHED_FIFO priority (1..=99) of the receive and control threads (overrides
     /// realtime.priority; 0 leaves the default scheduler). Needs CAP_SYS_NICE or an rtprio
     /// limit; refused, it is a warning and the daemon runs on.
@@ -132,7 +137,13 @@ fn try_main() -> Result<()> {
     if cli.log_json {
         config.log.format = "json".into();
     }
-    let settings = config.check()?;
+    let mut settings = config.check()?;
+    if cli.estimate_log.is_some() && settings.observer.is_none() {
+        anyhow::bail!(
+            "--estimate-log: the STATE group has no estimate to log (run with --measurements sensor)"
+        );
+    }
+    settings.estimate_log = cli.estimate_log.clone();
     if cli.check {
         println!("config ok");
         return Ok(());

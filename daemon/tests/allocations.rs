@@ -98,7 +98,7 @@ fn an_observer_cycle_allocates_nothing() {
 }
 
 #[test]
-fn a_control_cycle_on_the_sensor_path_allocates_nothing() {
+fn a_control_cycle_on_the_sensor_path_with_its_estimates_logged_allocates_nothing() {
     use plant_emulator::frames::SensorEncoder;
     use plant_emulator::sensors::Sensed;
     use suspd::observer::{Observer, ObserverConfig};
@@ -107,18 +107,24 @@ fn a_control_cycle_on_the_sensor_path_allocates_nothing() {
     let observer = Observer::new(&ObserverConfig::default(), &vehicle, dt).expect("design");
     let law = build(LawName::AnfsmcEq, &LawConfig::default(), &vehicle, dt).expect("gains");
     let mut core = ControllerCore::new(law, CoreConfig::default()).with_observer(observer);
+    // The estimate log's queue, made before the loop as suspd makes it.
+    let (sink, rows) = suspd::estimate_log::EstimateSink::bounded(4096);
+    core.log_estimates(sink);
     let mut chassis = SensorEncoder::new();
     let set = |chassis: &mut SensorEncoder, k: u64| {
         let s = (k as f64 * 0.013).sin();
-        chassis.encode(&Sensed {
-            deflection: [0.002 * s; 4],
-            hub_accel: [0.5 * s; 4],
-            body_accel: 0.1 * s,
-            pitch_rate: 0.01 * s,
-            roll_rate: -0.01 * s,
-            seat_accel: 0.1 * s,
-            seat_deflection: 0.001 * s,
-        })
+        chassis.encode(
+            &Sensed {
+                deflection: [0.002 * s; 4],
+                hub_accel: [0.5 * s; 4],
+                body_accel: 0.1 * s,
+                pitch_rate: 0.01 * s,
+                roll_rate: -0.01 * s,
+                seat_accel: 0.1 * s,
+                seat_deflection: 0.001 * s,
+            },
+            k as u32,
+        )
     };
     for k in 0..50 {
         for frame in set(&mut chassis, k) {
@@ -136,4 +142,8 @@ fn a_control_cycle_on_the_sensor_path_allocates_nothing() {
     let allocations = allocations() - before;
     assert_eq!(allocations, 0, "{allocations} allocations in 2000 cycles");
     assert_eq!(core.state(), suspd::controller::DaemonState::Active);
+    // Every set's estimate was queued, with the set's step number.
+    let steps: Vec<u32> = rows.try_iter().map(|r| r.step).collect();
+    assert_eq!(steps, (0..2050).collect::<Vec<u32>>());
+    assert_eq!(core.take_estimate_sink().map(|s| s.dropped()), Some(0));
 }

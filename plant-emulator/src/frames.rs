@@ -105,8 +105,8 @@ impl SensorEncoder {
         self.saturated.0
     }
 
-    /// The four SENSOR frames of one step.
-    pub fn encode(&mut self, s: &Sensed) -> [CanFrame; 4] {
+    /// The four SENSOR frames of step `step`.
+    pub fn encode(&mut self, s: &Sensed, step: u32) -> [CanFrame; 4] {
         let n = &mut self.saturated;
         let [a, b, c, d] = &mut self.senders;
 
@@ -135,6 +135,7 @@ impl SensorEncoder {
 
         let mut seat = SensorSeat::new();
         n.count(seat.set_seat_deflection_saturating(s.seat_deflection));
+        n.count(seat.set_sensor_set_number_saturating(f64::from(step)));
         d.protect(SensorSeat::SPEC, seat.bytes_mut());
 
         [

@@ -133,8 +133,10 @@ impl PlantNode {
             Measurements::Sensor => {
                 let ideal = crate::sensors::sense(&self.sim);
                 let reading = self.sensor_model.read(&ideal, time);
+                // Wraps at 2^32, as the signal does.
+                let step = (self.sim.steps() / self.steps_per_cycle) as u32;
                 (
-                    self.sensors.encode(&reading),
+                    self.sensors.encode(&reading, step),
                     self.sensor_model.frames_present(time),
                 )
             }

@@ -11,6 +11,7 @@
 //! command; SIGHUP reloads the law gains; SIGUSR1 logs the statistics.
 
 pub mod clock;
+pub mod estimate_writer;
 pub mod memory;
 pub mod phase;
 pub mod realtime;
@@ -36,6 +37,7 @@ use crate::frames::{FaultKind, Verdict};
 use crate::laws;
 use crate::observer::innovation::Change;
 use crate::observer::model::sensor;
+use estimate_writer::{EstimateLogSummary, EstimateWriter};
 use receive::{receive_loop, BusReader, Stamped};
 use schedule::{Clock, Monotonic, Schedule};
 use stats::{
@@ -61,6 +63,9 @@ pub enum RuntimeError {
     /// A thread could not start.
     #[error("cannot start the {0} thread: {1}")]
     Thread(&'static str, std::io::Error),
+    /// The estimate log could not be created.
+    #[error("--estimate-log {0}: {1}")]
+    EstimateLog(PathBuf, std::io::Error),
 }
 
 /// Signals the loop watches.
@@ -125,6 +130,8 @@ pub struct Summary {
     pub control_thread_allocations: Option<u64>,
     /// Peak resident set size of the process at exit, bytes.
     pub peak_rss_bytes: Option<u64>,
+    /// The observer's estimates, when `--estimate-log` asked for them.
+    pub estimate_log: Option<EstimateLogSummary>,
 }
 
 /// The distributions of the two latencies a user compares.
@@ -293,6 +300,15 @@ pub fn run(
     if let Some(observer) = settings.observer.clone() {
         core = core.with_observer(observer);
     }
+    let estimate_writer = match &settings.estimate_log {
+        Some(path) => {
+            let (writer, sink) = EstimateWriter::start(path)
+                .map_err(|e| RuntimeError::EstimateLog(path.clone(), e))?;
+            core.log_estimates(sink);
+            Some(writer)
+        }
+        None => None,
+    };
 
     // Pinned first: every thread started below inherits the CPU.
     let pin_warning = realtime::pin(&settings.realtime);
@@ -465,6 +481,22 @@ pub fn run(
     }
     drop(telemetry_tx);
     let _ = telemetry.join();
+    let estimate_log = match (estimate_writer, core.take_estimate_sink()) {
+        (Some(writer), Some(sink)) => {
+            let summary = writer.finish(sink);
+            if summary.dropped > 0 || summary.error.is_some() {
+                tracing::warn!(
+                    path = %summary.path.display(),
+                    rows = summary.rows,
+                    dropped = summary.dropped,
+                    error = summary.error.as_deref().unwrap_or(""),
+                    "the estimate log is not whole"
+                );
+            }
+            Some(summary)
+        }
+        _ => None,
+    };
     let faults = FaultKind::ALL
         .iter()
         .map(|k| (format!("{k:?}"), core.faults().get(*k)))
@@ -498,6 +530,7 @@ pub fn run(
         },
         control_thread_allocations: allocations,
         peak_rss_bytes: memory::peak_rss_bytes(),
+        estimate_log,
     })
 }
 

@@ -46,6 +46,9 @@ pub enum HilError {
         /// The time it had.
         limit: Duration,
     },
+    /// The observer's estimates could not be scored against the car.
+    #[error("estimation: {0}")]
+    Estimation(#[from] crate::estimation::EstimationError),
     /// A summary a process wrote does not read back.
     #[error("{path}: {error}")]
     Summary {
@@ -62,6 +65,12 @@ pub(crate) fn io(what: impl Into<String>) -> impl FnOnce(std::io::Error) -> HilE
     let what = what.into();
     move |error| HilError::Io { what, error }
 }
+
+/// suspd's estimate log in the run's directory (sensor path).
+pub const ESTIMATE_LOG: &str = "estimates.csv";
+
+/// Both processes' control rate when the run does not set one, Hz.
+pub const DEFAULT_RATE_HZ: f64 = 500.0;
 
 /// What to run.
 #[derive(Debug, Clone)]
@@ -225,6 +234,12 @@ pub fn run(
     if spec.lockstep || spec.frame_triggered {
         suspd_cmd.arg("--frame-triggered");
     }
+    let sensor_path = spec.measurements == "sensor";
+    if sensor_path {
+        suspd_cmd
+            .arg("--estimate-log")
+            .arg(spec.out.join(ESTIMATE_LOG));
+    }
     if let Some(rate) = spec.rate_hz {
         suspd_cmd.args(["--rate", &rate.to_string()]);
     }
@@ -319,13 +334,34 @@ pub fn run(
             .map_err(io(format!("cannot read {}", path.display())))?;
         serde_json::from_str(&text).map_err(|error| HilError::Summary { path, error })
     }
-    let report = Report::of(
+    let suspd_summary: suspd::runtime::Summary = read(&spec.out, "suspd.json")?;
+    let emulator_summary: plant_emulator::runtime::RunSummary = read(&spec.out, "emulator.json")?;
+    let estimation = match (sensor_path, &suspd_summary.estimate_log) {
+        (true, Some(log)) => {
+            let dt = 1.0 / spec.rate_hz.unwrap_or(DEFAULT_RATE_HZ);
+            Some(crate::estimation::estimate(
+                &spec.out.join(ESTIMATE_LOG),
+                &spec.out.join("states.csv"),
+                crate::estimation::RunOf {
+                    road: &spec.road,
+                    speed: spec.speed,
+                    seed: spec.seed,
+                    duration: emulator_summary.cycles as f64 * dt,
+                    dt,
+                },
+                log.dropped,
+            )?)
+        }
+        _ => None,
+    };
+    let mut report = Report::of(
         spec,
         described,
         started.elapsed().as_secs_f64(),
-        read(&spec.out, "suspd.json")?,
-        read(&spec.out, "emulator.json")?,
+        suspd_summary,
+        emulator_summary,
     );
+    report.estimation = estimation;
     let path = spec.out.join("report.json");
     let text = serde_json::to_string_pretty(&report).map_err(|error| HilError::Summary {
         path: path.clone(),

@@ -7,7 +7,7 @@
 //! - [`realtime`]: the SCHED_FIFO priorities the bench's processes run at.
 //! - [`latency`]: `hil latency`: cyclictest, an echo peer and suspd on one bus, in turn.
 //! - [`pareto`]: `hil pareto`: comfort against road holding, an LQR sweep beside the laws.
-//! - [`report`]: `report.json` of a `hil run`, typed.
+//! - [`report`]: `report.json` of a `hil run`, typed; [`estimation`] its observer figures.
 //! - [`progress`]: progress on stderr, a bar on a terminal and sparse lines in a pipe.
 //! - [`validation`]: `hil validation`: Table I's laws on every validation case.
 //! - [`tune`]: `hil tune`: gains searched on the training set, sharded and merged.
@@ -21,6 +21,7 @@ pub mod child;
 pub mod compare;
 pub mod cyclictest;
 pub mod echo;
+pub mod estimation;
 pub mod hil_run;
 pub mod histogram_plot;
 pub mod latency;

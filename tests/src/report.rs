@@ -38,6 +38,8 @@ pub struct Report {
     pub realtime: Realtime,
     /// suspd's memory and allocations.
     pub memory: Memory,
+    /// The observer's estimates against the car (sensor path only).
+    pub estimation: Option<crate::estimation::Estimation>,
 }
 
 /// Scheduling of a run.
@@ -171,6 +173,7 @@ impl Report {
                     .control_thread_allocations
                     .map(|n| n as f64 / suspd.cycles.max(1) as f64),
             },
+            estimation: None,
         }
     }
 }

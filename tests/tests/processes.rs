@@ -120,6 +120,49 @@ fn lockstep_on_the_sensor_path_between_processes_matches_the_in_process_loop_byt
         serde_json::to_string(&report["metrics"]).unwrap(),
         serde_json::to_string(&in_process(Some(6.0), Measurements::State)).unwrap()
     );
+    // The estimate log is whole, and every scored cycle of the car found its set's row.
+    let e = &report["estimation"];
+    eprintln!("estimation: {e}");
+    assert_eq!(e["dropped"], 0, "{e}");
+    assert!(e["rows"].as_u64().unwrap() >= 3000, "{e}");
+    assert_eq!(e["scored_cycles"], 2000, "{e}");
+    assert_eq!(pitch_rate_error_by_offset(&spec.out).0, 0);
+}
+
+/// The offset (in steps, -3..=3) at which the logged pitch-rate estimates best match the
+/// car's, with the RMS errors at each: 0 when each row carries the step of its set.
+fn pitch_rate_error_by_offset(dir: &Path) -> (i64, Vec<f64>) {
+    let truth = plant_emulator::states_csv::read(&dir.join("states.csv")).unwrap();
+    let truth: std::collections::BTreeMap<i64, f64> = truth
+        .iter()
+        .map(|r| ((r.t / 0.002).round() as i64, r.pitch_rate))
+        .collect();
+    let mut reader = csv::Reader::from_path(dir.join("estimates.csv")).unwrap();
+    let headers = reader.headers().unwrap().clone();
+    let column = |name: &str| headers.iter().position(|h| h == name).unwrap();
+    let (step, pitch_rate) = (column("step"), column("pitch_rate"));
+    let estimates: Vec<(i64, f64)> = reader
+        .records()
+        .map(|r| {
+            let r = r.unwrap();
+            (r[step].parse().unwrap(), r[pitch_rate].parse().unwrap())
+        })
+        .filter(|(k, _)| (1000..2990).contains(k))
+        .collect();
+    let errors: Vec<f64> = (-3..=3)
+        .map(|offset| {
+            let sq: f64 = estimates
+                .iter()
+                .map(|(k, x)| (x - truth[&(k + offset)]).powi(2))
+                .sum();
+            (sq / estimates.len() as f64).sqrt()
+        })
+        .collect();
+    eprintln!("pitch-rate RMS error at offsets -3..=3: {errors:?}");
+    let best = (0..errors.len())
+        .min_by(|&a, &b| errors[a].total_cmp(&errors[b]))
+        .unwrap();
+    (best as i64 - 3, errors)
 }
 
 #[test]

@@ -508,9 +508,38 @@ fn hil_run(args: &RunArgs) -> Result<()> {
             before.armed_after_s, before.overruns, before.failsafe_entries
         );
     }
+    if let Some(e) = &report.estimation {
+        let share = |name: &str| {
+            e.states
+                .iter()
+                .find(|s| s.state == name)
+                .map_or(f64::NAN, |s| s.percent_of_passive)
+        };
+        println!(
+            "observer error, % of the passive car's RMS: heave rate {:.1}, pitch rate {:.1}, roll rate {:.1}, seat rate {:.1}; heave {:.0}, pitch {:.0}, roll {:.0}, seat {:.0}",
+            share("heave_rate"),
+            share("pitch_rate"),
+            share("roll_rate"),
+            share("seat_rate"),
+            share("heave"),
+            share("pitch"),
+            share("roll"),
+            share("seat"),
+        );
+        let d = e.deflection_rms_error_m.map(|m| m * 1e3);
+        println!(
+            "deflection error RMS FL {:.2} FR {:.2} RL {:.2} RR {:.2} mm ({} estimate rows, {} dropped)",
+            d[0], d[1], d[2], d[3], e.rows, e.dropped
+        );
+    }
     println!(
-        "wrote {}/report.json, can.log, states.csv, seat/heave/pitch/roll.svg",
-        args.out.display()
+        "wrote {}/report.json, can.log, states.csv{}, seat/heave/pitch/roll.svg",
+        args.out.display(),
+        if report.estimation.is_some() {
+            ", estimates.csv"
+        } else {
+            ""
+        }
     );
     Ok(())
 }

@@ -382,6 +382,25 @@ fn bad_configurations_are_one_clear_line_and_a_failure() {
             ],
             "vehicle.body_mass",
         ),
+        (
+            vec![
+                "--measurements".into(),
+                "state".into(),
+                "--estimate-log".into(),
+                dir.join("estimates.csv").to_str().unwrap().into(),
+                "--check".into(),
+            ],
+            "--estimate-log: the STATE group has no estimate",
+        ),
+        (
+            vec![
+                "--estimate-log".into(),
+                "/nonexistent/estimates.csv".into(),
+                "--bus".into(),
+                "udp:127.0.0.1:0,127.0.0.1:9".into(),
+            ],
+            "--estimate-log /nonexistent/estimates.csv",
+        ),
     ];
     for (args, needle) in cases {
         let out = Command::new(&suspd).args(&args).output().unwrap();

@@ -11,8 +11,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::estimate_log::{EstimateRow, EstimateSink, STATE_COLUMNS};
 
-/// Rows the loop may be ahead of the writer: 65 s at 500 Hz, allocated at start.
-pub const QUEUE_ROWS: usize = 1 << 15;
+/// Rows the loop may be ahead of the writer: 16 s at 500 Hz (1.1 MB), allocated at start.
+pub const QUEUE_ROWS: usize = 1 << 13;
 
 /// What the log holds, for `--stats`.
 #[derive(Debug, Clone, Serialize, Deserialize)]

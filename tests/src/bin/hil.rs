@@ -236,6 +236,10 @@ struct CompareArgs {
     /// The plant's car (TOML, as `plant-emulator params` prints); default: built-in car.
     #[arg(long, value_name = "FILE")]
     car: Option<PathBuf>,
+    /// The observer's settings: a suspd config file, whose `[observer]` table is used
+    /// (default: suspd's defaults).
+    #[arg(long, value_name = "FILE")]
+    observer: Option<PathBuf>,
     /// `sensor`: the laws run from the car's sensors through the observer (what a car has,
     /// and what the shipped gains were tuned on); `state`: from its true state (the lab
     /// oracle); `both`: both, table1.json from the sensors and table1-state.json from the
@@ -307,6 +311,13 @@ fn compare(args: &CompareArgs) -> Result<()> {
     let mut bench = Bench::new(road.clone(), speed, *seed, *duration)?;
     if let Some(path) = &args.car {
         bench.car = plant_emulator::CarParams::from_file(path)?;
+    }
+    if let Some(path) = &args.observer {
+        let observer = suspd::config::Config::from_file(path)?.observer;
+        observer.check().map_err(|(key, value, rule)| {
+            anyhow::anyhow!("{}: observer.{key} = {value}: {rule}", path.display())
+        })?;
+        bench.observer = observer;
     }
     if let Some(path) = &args.laws {
         let text = std::fs::read_to_string(path)

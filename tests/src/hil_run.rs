@@ -310,6 +310,7 @@ pub fn run(
     };
     kill_term(&suspd);
     let suspd_status = wait_with_limit(&mut suspd, Duration::from_secs(5))?;
+    let wall_seconds = started.elapsed().as_secs_f64();
     if !emulator_status.success() {
         let log = std::fs::read_to_string(spec.out.join("emulator.log")).unwrap_or_default();
         return Err(HilError::Process {
@@ -357,7 +358,7 @@ pub fn run(
     let mut report = Report::of(
         spec,
         described,
-        started.elapsed().as_secs_f64(),
+        wall_seconds,
         suspd_summary,
         emulator_summary,
     );

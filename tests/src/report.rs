@@ -26,7 +26,8 @@ pub struct Report {
     pub road: String,
     /// `lockstep` or `real time`.
     pub mode: String,
-    /// Wall time of the run, s.
+    /// Wall time of the run, from the emulator's start to both processes stopped (the
+    /// scoring after is not in it), s.
     pub wall_seconds: f64,
     /// The emulator's performance indices.
     pub metrics: Metrics,

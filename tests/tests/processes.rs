@@ -169,11 +169,11 @@ fn pitch_rate_error_by_offset(dir: &Path) -> (i64, Vec<f64>) {
 fn real_time_between_processes_has_at_most_one_failsafe_and_without_one_stays_within_5_percent() {
     let _serial = serial();
     let spec = spec("run-realtime", false, Some(6.0));
-    let started = Instant::now();
     let report =
         serde_json::to_value(run(&spec, choose_bus(Some("udp")).unwrap(), |_| {}).unwrap())
             .unwrap();
-    let wall = started.elapsed().as_secs_f64();
+    // From the emulator's start (arming included) to both processes stopped.
+    let wall = report["wall_seconds"].as_f64().unwrap();
     assert!(
         (6.0..8.0).contains(&wall),
         "a 6 s road takes 6 s of wall time, took {wall:.2} s"

@@ -314,9 +314,12 @@ fn compare(args: &CompareArgs) -> Result<()> {
     }
     if let Some(path) = &args.observer {
         let observer = suspd::config::Config::from_file(path)?.observer;
-        observer.check().map_err(|(key, value, rule)| {
-            anyhow::anyhow!("{}: observer.{key} = {value}: {rule}", path.display())
-        })?;
+        observer
+            .check()
+            .map_err(
+                |(key, value, rule)| suspd::observer::ObserverError::Invalid { key, value, rule },
+            )
+            .with_context(|| path.display().to_string())?;
         bench.observer = observer;
     }
     if let Some(path) = &args.laws {

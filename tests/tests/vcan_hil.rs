@@ -269,18 +269,23 @@ fn canbusload_seconds(output: &str, iface: &str) -> Vec<(u64, u64)> {
 #[test]
 #[ignore = "needs a real vcan0: run through tests/vcan-harness (tests/run-all does)"]
 fn can_utils_capture_a_run_both_decoders_read_it_and_canbusload_agrees_with_the_dbc() {
-    let run_spec = spec("vcan-can-utils", false, 6.0);
+    // Lockstep: what is checked here is the capture, the decoders and the bits per frame,
+    // none of which depends on pace. In real time, three readers more on the bus left the
+    // emulated VM overrunning most cycles (a send took 0.3 ms there), and some runs never
+    // got the controller into control; real time on vcan0 is measured on its own below.
+    let run_spec = spec("vcan-can-utils", true, 6.0);
     std::fs::create_dir_all(&run_spec.out).unwrap();
     let capture = run_spec.out.join("candump.log");
     let load = run_spec.out.join("canbusload.txt");
     // A 32 MiB socket buffer (candump forces it as root), room for the whole run: in a slow
     // VM candump, writing its log over 9p, stalls for seconds (4 MiB once dropped 7.5 % of a
     // run). `-d` has it print the kernel's exact count of frames dropped all the same
-    // (DROPCOUNT lines). It ends itself after three silent seconds, having read everything
-    // queued: stopped by a signal, it would leave a backlog unread.
+    // (DROPCOUNT lines). It ends itself after 15 silent seconds, having read everything
+    // queued: stopped by a signal, it would leave a backlog unread. The bus is silent while
+    // both processes start, which took 6 s in the VM.
     let candump = can_utils(
         "candump",
-        &["-L", "-d", "-r", "33554432", "-T", "3000", "vcan0"],
+        &["-L", "-d", "-r", "33554432", "-T", "15000", "vcan0"],
         &capture,
     );
     let canbusload = can_utils("canbusload", &["vcan0@1000000"], &load);
@@ -379,28 +384,34 @@ fn can_utils_capture_a_run_both_decoders_read_it_and_canbusload_agrees_with_the_
             "canbusload second {frames} frames"
         );
     }
-    // The load itself depends on the pace the VM kept: the median whole second against the
-    // DBC's figure at 500 Hz is reported (quiet runs came within 1 %), not held.
-    let busy: Vec<u64> = seconds
-        .iter()
-        .filter(|(frames, _)| *frames > 0)
-        .map(|(_, bits)| *bits)
-        .collect();
-    // The first and last busy seconds are partial: the run starts and ends inside them.
-    let mut whole = busy[1..busy.len().saturating_sub(1).max(1)].to_vec();
-    assert!(whole.len() >= 3, "whole busy seconds: {whole:?}");
-    whole.sort_unstable();
-    let measured = whole[whole.len() / 2] as f64;
+    // The load against the DBC's cycle times, exactly: in lockstep each simulated second
+    // carries what one second of the car does, so every message of the session appears its
+    // rate times the run's length, to one frame (the closing zero-force command, a status
+    // frame at either end). The load per wall second is the VM's pace and is not held.
     let rate = suspension_dbc::bus_load::default_control_rate_hz();
+    let duration = run_spec.duration.unwrap();
+    let mut bits = 0.0;
+    for m in suspension_dbc::MESSAGES
+        .iter()
+        .filter(|m| m.group != suspension_dbc::FrameGroup::Sensor)
+    {
+        let expected = suspension_dbc::bus_load::frame_rate_hz(m, rate) * duration;
+        let seen = per_id.get(&u32::from(m.id)).copied().unwrap_or(0);
+        assert!(
+            (seen as f64 - expected).abs() <= 1.0,
+            "{}: {seen} frames in {duration} s, the DBC says {expected}",
+            m.name
+        );
+        bits += (seen * frame_bits) as f64;
+    }
     let computed = suspension_dbc::bus_load::bits_per_second(
         suspension_dbc::bus_load::MeasurementGroup::State,
         rate,
     );
     eprintln!(
-        "measurement: canbusload median {measured} bit/s ({:.1} %), DBC {computed} bit/s ({:.1} %) at {rate} Hz: {:+.2} %",
-        measured / 1e4,
-        computed / 1e4,
-        100.0 * (measured / computed - 1.0)
+        "captured {:.0} bit per simulated second, DBC {computed} bit/s at {rate} Hz: {:+.3} %",
+        bits / duration,
+        100.0 * (bits / duration / computed - 1.0)
     );
 }
 

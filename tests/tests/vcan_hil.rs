@@ -141,8 +141,14 @@ fn with_suspd_on_vcan0(scenario: impl FnOnce(&mut SocketCanTransport)) {
     with_law_on_vcan0("anfsmc", scenario)
 }
 
+/// suspd at 100 Hz: the emulated VM stalls for 6 ms and more (three 500 Hz periods, a
+/// sensor timeout) often enough that at 500 Hz a run of 25 good cycles sometimes never came
+/// within the tests' 5 s. What these tests check (faults by kind, silence, recovery, foreign
+/// frames) is the same at any rate; at 500 Hz they run over UDP on the host (`processes`).
 fn with_law_on_vcan0(law: &str, scenario: impl FnOnce(&mut SocketCanTransport)) {
-    with_daemon_on_vcan0(sensor_faults::start_suspd("vcan0", law), scenario)
+    let rate = ["--rate".to_string(), "100".to_string()];
+    let daemon = sensor_faults::start_suspd_with("vcan0", law, &rate, Stdio::null());
+    with_daemon_on_vcan0(daemon, scenario)
 }
 
 /// The chassis socket opened after the daemon is ready; the daemon stopped cleanly after.

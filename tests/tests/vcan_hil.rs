@@ -21,6 +21,7 @@ mod foreign_frames;
 #[path = "util/latency_json.rs"]
 mod latency_json;
 #[path = "util/sensor_faults.rs"]
+#[allow(dead_code)] // shared with `processes`, which starts suspd every way it offers
 mod sensor_faults;
 
 fn spec(name: &str, lockstep: bool, duration: f64) -> HilRun {

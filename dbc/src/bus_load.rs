@@ -22,7 +22,8 @@ pub enum MeasurementGroup {
 }
 
 impl MeasurementGroup {
-    fn includes(self, group: FrameGroup) -> bool {
+    /// Whether frames of `group` are on the bus with this measurement group published.
+    pub fn includes(self, group: FrameGroup) -> bool {
         matches!(
             (self, group),
             (

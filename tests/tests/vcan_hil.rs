@@ -398,9 +398,10 @@ fn can_utils_capture_a_run_both_decoders_read_it_and_canbusload_agrees_with_the_
     let rate = suspension_dbc::bus_load::default_control_rate_hz();
     let duration = run_spec.duration.unwrap();
     let mut bits = 0.0;
+    let session = suspension_dbc::bus_load::MeasurementGroup::State;
     for m in suspension_dbc::MESSAGES
         .iter()
-        .filter(|m| m.group != suspension_dbc::FrameGroup::Sensor)
+        .filter(|m| session.includes(m.group))
     {
         let expected = suspension_dbc::bus_load::frame_rate_hz(m, rate) * duration;
         let seen = per_id.get(&u32::from(m.id)).copied().unwrap_or(0);
@@ -411,10 +412,7 @@ fn can_utils_capture_a_run_both_decoders_read_it_and_canbusload_agrees_with_the_
         );
         bits += (seen * frame_bits) as f64;
     }
-    let computed = suspension_dbc::bus_load::bits_per_second(
-        suspension_dbc::bus_load::MeasurementGroup::State,
-        rate,
-    );
+    let computed = suspension_dbc::bus_load::bits_per_second(session, rate);
     eprintln!(
         "captured {:.0} bit per simulated second, DBC {computed} bit/s at {rate} Hz: {:+.3} %",
         bits / duration,

@@ -855,7 +855,7 @@ fn stall_episodes(trips: &[f64]) -> usize {
 #[test]
 fn hil_latency_over_udp_writes_every_figure_of_every_stage() {
     let _serial = serial();
-    let json = latency_json::run_short_form("udp", out_dir("latency-udp"));
+    let json = latency_json::run_short_form("udp", 500.0, out_dir("latency-udp"));
     assert!(
         json["bus"].as_str().unwrap().contains("UDP"),
         "{}",

@@ -24,6 +24,10 @@ mod latency_json;
 #[allow(dead_code)] // shared with `processes`, which starts suspd every way it offers
 mod sensor_faults;
 
+/// suspd's rate in the VM's real-time tests: the emulated (TCG) VM runs some 25 times
+/// slower than the host, and a 500 Hz suspd there overran most cycles.
+const VM_REAL_TIME_RATE_HZ: f64 = 100.0;
+
 fn spec(name: &str, lockstep: bool, duration: f64) -> HilRun {
     let out: PathBuf = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
     let _ = std::fs::remove_dir_all(&out);
@@ -44,8 +48,9 @@ fn spec(name: &str, lockstep: bool, duration: f64) -> HilRun {
     }
 }
 
-fn in_process(duration: f64) -> serde_json::Value {
-    let bench = Bench::new(RoadSpec::PaperBumps, 20.0, 1, Some(duration)).unwrap();
+fn in_process(duration: f64, control_rate_hz: f64) -> serde_json::Value {
+    let mut bench = Bench::new(RoadSpec::PaperBumps, 20.0, 1, Some(duration)).unwrap();
+    bench.control_rate_hz = control_rate_hz;
     serde_json::to_value(
         hil::lockstep::run(&bench.spec(LawName::AnfsmcEq), |_| {})
             .unwrap()
@@ -69,7 +74,7 @@ fn lockstep_on_vcan0_matches_the_in_process_loop_byte_for_byte() {
     assert_eq!(report["bus"], "SocketCAN vcan0");
     assert_eq!(
         serde_json::to_string(&report["metrics"]).unwrap(),
-        serde_json::to_string(&in_process(6.0)).unwrap()
+        serde_json::to_string(&in_process(6.0, 500.0)).unwrap()
     );
     // SocketCAN gives kernel RX timestamps: the sensor-to-actuator figure exists.
     assert!(
@@ -92,17 +97,16 @@ fn measurement_real_time_on_vcan0_in_the_vm() {
     // the road, and a run without one still overran 363 of 1861 cycles and was 9 % off, so
     // neither a bound on failsafe entries nor the 5 % holds there (both are held over UDP
     // in `processes`). It asserts that the run completes with a whole report, and prints
-    // the figures.
-    let report = serde_json::to_value(
-        run(
-            &spec("vcan-realtime", false, 4.0),
-            choose_bus(Some("vcan0")).unwrap(),
-            |_| {},
-        )
-        .unwrap(),
-    )
-    .unwrap();
-    let reference = in_process(4.0);
+    // the figures. At 100 Hz: at 500 Hz the emulator's arming (5 ACTIVE heartbeats in a
+    // row) was at the mercy of those stalls too.
+    let realtime = HilRun {
+        rate_hz: Some(VM_REAL_TIME_RATE_HZ),
+        ..spec("vcan-realtime", false, 4.0)
+    };
+    let report =
+        serde_json::to_value(run(&realtime, choose_bus(Some("vcan0")).unwrap(), |_| {}).unwrap())
+            .unwrap();
+    let reference = in_process(4.0, VM_REAL_TIME_RATE_HZ);
     let faults = &report["faults"];
     eprintln!(
         "vcan0 real time: overruns {}, failsafe entries {}, watchdog trips {}",
@@ -147,7 +151,7 @@ fn with_suspd_on_vcan0(scenario: impl FnOnce(&mut SocketCanTransport)) {
 /// within the tests' 5 s. What these tests check (faults by kind, silence, recovery, foreign
 /// frames) is the same at any rate; at 500 Hz they run over UDP on the host (`processes`).
 fn with_law_on_vcan0(law: &str, scenario: impl FnOnce(&mut SocketCanTransport)) {
-    let rate = ["--rate".to_string(), "100".to_string()];
+    let rate = ["--rate".to_string(), VM_REAL_TIME_RATE_HZ.to_string()];
     let daemon = sensor_faults::start_suspd_with("vcan0", law, &rate, Stdio::null());
     with_daemon_on_vcan0(daemon, scenario)
 }
@@ -423,8 +427,12 @@ fn can_utils_capture_a_run_both_decoders_read_it_and_canbusload_agrees_with_the_
 #[test]
 #[ignore = "needs a real vcan0: run through tests/vcan-harness (tests/run-all does)"]
 fn hil_latency_on_vcan0_writes_every_figure_of_every_stage() {
+    // At 100 Hz, as the fault tests: in the emulated VM a 500 Hz suspd overran so often
+    // that a CI run never armed the emulator (no 5 ACTIVE heartbeats in 30 s). The figures'
+    // completeness does not depend on the rate; at 500 Hz it runs over UDP in `processes`.
     let json = latency_json::run_short_form(
         "vcan0",
+        VM_REAL_TIME_RATE_HZ,
         Path::new(env!("CARGO_TARGET_TMPDIR")).join("vcan-latency"),
     );
     assert_eq!(json["bus"], "SocketCAN vcan0");

@@ -7,13 +7,13 @@ use std::path::{Path, PathBuf};
 use hil::hil_run::sibling_binaries;
 use hil::realtime::RealtimePlan;
 
-/// `hil latency`'s short form: 2 s a stage in two 1 s slices at 500 Hz on `bus`, the
+/// `hil latency`'s short form: 2 s a stage in two 1 s slices at `rate_hz` on `bus`, the
 /// default real-time plan, into `out`; returns the checked JSON.
-pub fn run_short_form(bus: &str, out: PathBuf) -> serde_json::Value {
+pub fn run_short_form(bus: &str, rate_hz: f64, out: PathBuf) -> serde_json::Value {
     let _ = std::fs::remove_dir_all(&out);
     let spec = hil::latency::LatencySpec {
         bus: Some(bus.into()),
-        rate_hz: 500.0,
+        rate_hz,
         duration_s: 2.0,
         slice_s: 1.0,
         load: hil::load::Load::Off,
@@ -25,7 +25,7 @@ pub fn run_short_form(bus: &str, out: PathBuf) -> serde_json::Value {
     if let Ok(markdown) = std::fs::read_to_string(out.join("latency.md")) {
         eprintln!("{markdown}");
     }
-    let json = check_latency_output(&out, 500.0);
+    let json = check_latency_output(&out, rate_hz);
     assert_eq!(
         json["slicing"]["slices"].as_u64(),
         Some(2),

@@ -16,6 +16,8 @@ use hil::realtime::RealtimePlan;
 use plant_emulator::road::RoadSpec;
 use suspd::laws::LawName;
 
+#[path = "util/can_receivers.rs"]
+mod can_receivers;
 #[path = "util/foreign_frames.rs"]
 mod foreign_frames;
 #[path = "util/latency_json.rs"]
@@ -294,13 +296,14 @@ fn can_utils_capture_a_run_both_decoders_read_it_and_canbusload_agrees_with_the_
     // (DROPCOUNT lines). It ends itself after 15 silent seconds, having read everything
     // queued: stopped by a signal, it would leave a backlog unread. The bus is silent while
     // both processes start, which took 6 s in the VM.
+    let listening = can_receivers::receivers("vcan0");
     let candump = can_utils(
         "candump",
         &["-L", "-d", "-r", "33554432", "-T", "15000", "vcan0"],
         &capture,
     );
     let canbusload = can_utils("canbusload", &["vcan0@1000000"], &load);
-    std::thread::sleep(std::time::Duration::from_millis(300)); // let both bind
+    can_receivers::wait_for_receivers("vcan0", listening + 2);
     let report =
         serde_json::to_value(run(&run_spec, choose_bus(Some("vcan0")).unwrap(), |_| {}).unwrap())
             .unwrap();

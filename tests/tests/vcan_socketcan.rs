@@ -16,6 +16,9 @@ use canbus::{
 use suspension_dbc::e2e::{E2eConfig, E2eReceiver, E2eSender};
 use suspension_dbc::{Message, StateBodyPos};
 
+#[path = "util/can_receivers.rs"]
+mod can_receivers;
+
 const IFACE: &str = "vcan0";
 const WAIT: Duration = Duration::from_millis(500);
 
@@ -228,13 +231,15 @@ fn hex(bytes: &[u8]) -> String {
 #[test]
 #[ignore = "needs a real vcan0: run through tests/vcan-harness (tests/run-all does)"]
 fn candump_sees_the_frames_we_write() {
+    let listening = can_receivers::receivers(IFACE);
+    // It ends after 50 frames, or after 20 silent seconds should it miss some.
     let candump = Command::new("candump")
-        .args(["-L", "-n", "50", "vcan0,0x127:0x7FF"])
+        .args(["-L", "-n", "50", "-T", "20000", "vcan0,0x127:0x7FF"])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
         .expect("candump (can-utils) must be installed");
-    std::thread::sleep(Duration::from_millis(300)); // let candump bind
+    can_receivers::wait_for_receivers(IFACE, listening + 1);
     let mut tx = open();
     let frames: Vec<CanFrame> = (0..50u8)
         .map(|i| frame(0x127, &[i, i.wrapping_mul(7), 0xC3]))

@@ -87,6 +87,12 @@ impl Actuators {
         }
     }
 
+    /// The same devices on a clock that reads `by` s less (the car's clock restarted).
+    pub fn clock_shifted(mut self, by: f64) -> Self {
+        self.last_command_at = self.last_command_at.map(|t| t - by);
+        self
+    }
+
     /// A valid command arrived at time `t`.
     pub fn command(&mut self, command: ActuatorCommand, t: f64) {
         self.command = command;

@@ -1,10 +1,12 @@
-//! Arming a real-time run: before the road starts, the car is published at rest on the
-//! real-time schedule until the controller's heartbeat has said ACTIVE, with no new failsafe
-//! entry, for a steady run of heartbeats. A controller that is starting up, or a machine
-//! whose first cycles are slow (cold caches, code run for the first time), then costs
-//! waiting time instead of a failsafe in the middle of the road. Meanwhile `warm_up` runs each
-//! cycle (the runtime steps a scratch car through it), so the step code's first run is not
-//! on the clock either.
+//! Arming a real-time run: before the road starts, the car stands at rest on a flat road,
+//! published on the real-time schedule and answering the controller's commands, until the
+//! controller's heartbeat has said ACTIVE, with no new failsafe entry, for a steady run of
+//! heartbeats. A controller that is starting up, or a machine whose first cycles are slow
+//! (cold caches, code run for the first time), then costs waiting time instead of a failsafe
+//! in the middle of the road, and the step code's first run is not on the road's clock. The
+//! car must answer: a car held still against the commands, its sensors repeating one noisy
+//! reading, was a car no observer could follow, and the road started from a wrong estimate.
+//! The road then starts with the car as it stood.
 
 use std::time::{Duration, Instant};
 
@@ -54,19 +56,33 @@ impl Road for Flat {
     }
 }
 
-/// Publishes `node`'s resting state every `period` (the node is not stepped) and reads the
-/// bus until the controller is steadily active; `log` sees every frame.
+/// Stands `node`'s car (see [`PlantNode::begin_standing`]) and publishes and steps it every
+/// `period`, applying the commands that come, until the controller is steadily active; then
+/// the road's car takes over from it. `log` sees every frame, `warm_up` the node after
+/// each cycle (the runtime runs the road's CSV code on it).
 pub fn arm(
     bus: &mut dyn Transport,
     node: &mut PlantNode,
     period: Duration,
     timeout: Duration,
     log: &mut dyn FnMut(&canbus::CanFrame),
-    warm_up: &mut dyn FnMut(),
+    warm_up: &mut dyn FnMut(&PlantNode),
 ) -> Result<Armed, ArmError> {
-    let mut heartbeat_e2e = E2eReceiver::new(E2eConfig::default());
-    let mut steady = 0u32;
-    let mut failsafe_count = None;
+    node.begin_standing();
+    let armed = arm_standing(bus, node, period, timeout, log, warm_up);
+    node.end_standing();
+    armed
+}
+
+fn arm_standing(
+    bus: &mut dyn Transport,
+    node: &mut PlantNode,
+    period: Duration,
+    timeout: Duration,
+    log: &mut dyn FnMut(&canbus::CanFrame),
+    warm_up: &mut dyn FnMut(&PlantNode),
+) -> Result<Armed, ArmError> {
+    let mut heartbeats = Heartbeats::default();
     let start = Instant::now();
     let mut cycle = 0u32;
     loop {
@@ -78,38 +94,88 @@ pub fn arm(
         for f in &set {
             log(f);
         }
-        warm_up();
+        let step_at = start + period.mul_f64(f64::from(cycle) + 1.0 - COMPUTE_MARGIN);
         cycle += 1;
         let deadline = start + period * cycle;
-        while let Some(r) = bus.recv_timeout(deadline.saturating_duration_since(Instant::now()))? {
+        // As on the road: the commands that came by late in the cycle drive its plant steps.
+        let mut armed = heartbeats.read_until(bus, node, step_at, log)?;
+        node.advance();
+        warm_up(node);
+        if armed.is_none() {
+            armed = heartbeats.read_until(bus, node, deadline, log)?;
+        }
+        if let Some(a) = armed {
+            return Ok(Armed {
+                waited_s: start.elapsed().as_secs_f64(),
+                next_set_at: Some(deadline),
+                ..a
+            });
+        }
+    }
+}
+
+/// The share of a real-time cycle kept for the plant's own steps after its commands are read.
+pub const COMPUTE_MARGIN: f64 = 0.1;
+
+/// The controller's heartbeats so far.
+#[derive(Debug)]
+struct Heartbeats {
+    e2e: E2eReceiver,
+    steady: u32,
+    failsafe_count: Option<u64>,
+}
+
+impl Default for Heartbeats {
+    fn default() -> Self {
+        Heartbeats {
+            e2e: E2eReceiver::new(E2eConfig::default()),
+            steady: 0,
+            failsafe_count: None,
+        }
+    }
+}
+
+impl Heartbeats {
+    /// Frames until `until`, commands applied to the node; the run is armed when a steady
+    /// run of ACTIVE heartbeats is complete.
+    fn read_until(
+        &mut self,
+        bus: &mut dyn Transport,
+        node: &mut PlantNode,
+        until: Instant,
+        log: &mut dyn FnMut(&canbus::CanFrame),
+    ) -> Result<Option<Armed>, ArmError> {
+        while let Some(r) = bus.recv_timeout(until.saturating_duration_since(Instant::now()))? {
             let Some(f) = r.frame() else { continue };
             log(f);
+            node.on_frame(f);
             let Ok(hb) = SuspdHeartbeat::from_frame(f) else {
                 continue;
             };
             let spec = SuspdHeartbeat::SPEC;
-            if heartbeat_e2e.check(spec, hb.bytes()).is_err()
+            if self.e2e.check(spec, hb.bytes()).is_err()
                 || spec.first_out_of_range(hb.bytes()).is_some()
             {
-                steady = 0;
+                self.steady = 0;
                 continue;
             }
             let entries = hb.failsafe_entries_raw().max(0) as u64;
             let active = hb.suspd_state_value() == Some(SuspdState::Active);
-            steady = if active && failsafe_count == Some(entries) {
-                steady + 1
+            self.steady = if active && self.failsafe_count == Some(entries) {
+                self.steady + 1
             } else {
                 u32::from(active)
             };
-            failsafe_count = Some(entries);
-            if steady >= STEADY_HEARTBEATS {
-                return Ok(Armed {
-                    waited_s: start.elapsed().as_secs_f64(),
+            self.failsafe_count = Some(entries);
+            if self.steady >= STEADY_HEARTBEATS {
+                return Ok(Some(Armed {
+                    waited_s: 0.0,
                     controller_failsafe_entries: entries,
                     controller_overruns: hb.overruns_raw().max(0) as u64,
-                    next_set_at: Some(deadline),
-                });
+                    next_set_at: None,
+                }));
             }
         }
+        Ok(None)
     }
 }

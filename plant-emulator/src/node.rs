@@ -29,10 +29,16 @@ pub enum Measurements {
     Sensor,
 }
 
+/// The sensors' clock while the car stands before the road, s: long before any fault of a
+/// plan (their start times are road times, 0 and after) is due.
+const STANDING_CLOCK_S: f64 = -1.0e6;
+
 /// The plant on a bus.
 #[derive(Debug)]
 pub struct PlantNode {
     sim: Simulation,
+    /// While the car stands before the road: the road's simulation, not yet started.
+    waiting_road: Option<Simulation>,
     states: StateEncoder,
     sensors: SensorEncoder,
     sensor_model: SensorModel,
@@ -56,6 +62,7 @@ impl PlantNode {
         );
         PlantNode {
             sim,
+            waiting_road: None,
             states: StateEncoder::new(),
             sensors: SensorEncoder::new(),
             sensor_model,
@@ -70,9 +77,38 @@ impl PlantNode {
         }
     }
 
-    /// The simulation.
+    /// The simulation (while the car stands, the standing car's).
     pub fn sim(&self) -> &Simulation {
         &self.sim
+    }
+
+    /// The car stands at rest on a flat road before the road starts: published, stepped and
+    /// commanded as on the road, on its own clock, so a controller in the loop meets a car
+    /// that answers its commands and sensors whose noise is fresh every set. Its sets carry
+    /// step 0 and are read before the road's clock (no fault of the plan is due yet).
+    pub fn begin_standing(&mut self) {
+        if self.waiting_road.is_some() {
+            return;
+        }
+        let standing = Simulation::new(self.sim.car().clone(), Box::new(crate::arming::Flat));
+        self.waiting_road = Some(std::mem::replace(&mut self.sim, standing));
+    }
+
+    /// The road starts with the car as it stood: its state and devices carry over, the
+    /// road's clock starts at 0 and the sensors' one period before.
+    pub fn end_standing(&mut self) {
+        let Some(road) = self.waiting_road.take() else {
+            return;
+        };
+        let standing = std::mem::replace(&mut self.sim, road);
+        self.sim.continue_from(standing);
+        let period = self.sim.dt() * self.steps_per_cycle as f64;
+        self.sensor_model.restart_clock(self.sim.time() - period);
+    }
+
+    /// Whether the car stands before the road.
+    pub fn standing(&self) -> bool {
+        self.waiting_road.is_some()
     }
 
     /// Commands applied so far.
@@ -127,14 +163,23 @@ impl PlantNode {
     /// frame withheld by a `missing` fault is encoded (its counter advances, as a frame lost
     /// on the bus leaves it) but not returned.
     pub fn measurement_frames(&mut self) -> impl Iterator<Item = CanFrame> {
-        let time = self.sim.time();
+        let standing = self.standing();
+        let time = if standing {
+            STANDING_CLOCK_S + self.sim.time()
+        } else {
+            self.sim.time()
+        };
         let (frames, present) = match self.measurements {
             Measurements::State => (self.state_frames(), [true; 4]),
             Measurements::Sensor => {
                 let ideal = crate::sensors::sense(&self.sim);
                 let reading = self.sensor_model.read(&ideal, time);
                 // Wraps at 2^32, as the signal does.
-                let step = (self.sim.steps() / self.steps_per_cycle) as u32;
+                let step = if standing {
+                    0
+                } else {
+                    (self.sim.steps() / self.steps_per_cycle) as u32
+                };
                 (
                     self.sensors.encode(&reading, step),
                     self.sensor_model.frames_present(time),

@@ -11,8 +11,7 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use canbus::{BusSpec, CanFrame};
 use serde::{Deserialize, Serialize};
 
-use crate::actuator::ActuatorCommand;
-use crate::arming::{arm, Armed};
+use crate::arming::{arm, Armed, COMPUTE_MARGIN};
 use crate::frames::CommandVerdict;
 use crate::metrics::Metrics;
 use crate::node::PlantNode;
@@ -159,9 +158,6 @@ impl CanLog {
     }
 }
 
-/// The share of a real-time cycle kept for the plant's own steps after its commands are read.
-const COMPUTE_MARGIN: f64 = 0.1;
-
 fn sleep_until(deadline: Instant) {
     if let Some(wait) = deadline.checked_duration_since(Instant::now()) {
         std::thread::sleep(wait);
@@ -181,17 +177,10 @@ fn arm_before_the_road(
         return Err(RunError::BadArmTimeout(timeout_s));
     }
     lock_memory();
-    let steps = node.steps_per_cycle();
-    let mut scratch =
-        crate::sim::Simulation::new(node.sim().car().clone(), Box::new(crate::arming::Flat));
     // The CSV code runs on a sink: the same path as the road's rows, nothing kept.
     let mut rows = states_csv::writer(std::io::sink());
-    let mut warm_up = || {
-        scratch.command(ActuatorCommand::ZERO_FORCE);
-        for _ in 0..steps {
-            scratch.step();
-        }
-        let _ = rows.serialize(StateRow::of(&scratch));
+    let mut warm_up = |node: &PlantNode| {
+        let _ = rows.serialize(StateRow::of(node.sim()));
     };
     let timeout = Duration::from_secs_f64(timeout_s);
     let armed = arm(

@@ -141,6 +141,11 @@ impl SensorModel {
         sigma * z
     }
 
+    /// The sensors' clock starts again: the last reading counts as taken at `time`.
+    pub fn restart_clock(&mut self, time: f64) {
+        self.last_time = Some(time);
+    }
+
     /// What the sensors read at simulated time `time` when the car's true quantities are
     /// `ideal`. A second call at the same time returns the same reading.
     pub fn read(&mut self, ideal: &Sensed, time: f64) -> Sensed {

@@ -71,6 +71,13 @@ impl Simulation {
         self
     }
 
+    /// Takes over the car `standing` left, on this simulation's road and clock: its state
+    /// and its devices, their watchdog's clock moved to this one.
+    pub fn continue_from(&mut self, standing: Simulation) {
+        self.state = standing.state;
+        self.actuators = standing.actuators.clock_shifted(standing.time - self.time);
+    }
+
     /// The car.
     pub fn car(&self) -> &Car {
         &self.car

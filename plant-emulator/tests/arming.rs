@@ -1,5 +1,6 @@
 //! Arming: the road waits for a steady run of ACTIVE heartbeats with an unchanged failsafe
-//! count, and gives up with a clear error when no controller takes control.
+//! count, and gives up with a clear error when no controller takes control; meanwhile the
+//! car stands, answering commands, its sensors fresh every set, and the road starts with it.
 
 #![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 
@@ -7,11 +8,11 @@ use std::time::{Duration, Instant};
 
 use canbus::{CanFrame, CanId, InProcessBus, Transport};
 use plant_emulator::arming::{arm, ArmError, Flat, STEADY_HEARTBEATS};
-use plant_emulator::node::PlantNode;
+use plant_emulator::node::{Measurements, PlantNode};
 use plant_emulator::sim::Simulation;
 use plant_emulator::{Car, CarParams};
 use suspension_dbc::e2e::{E2eConfig, E2eSender};
-use suspension_dbc::{SuspdHeartbeat, SuspdState};
+use suspension_dbc::{SuspCmdCorners, SuspCmdSeat, SuspdHeartbeat, SuspdState};
 
 fn node() -> PlantNode {
     let sim = Simulation::new(Car::new(CarParams::default()), Box::new(Flat));
@@ -73,7 +74,7 @@ fn the_road_waits_for_a_steady_run_of_active_heartbeats() {
         Duration::from_millis(2),
         Duration::from_secs(5),
         &mut |f| published += usize::from(f.id().raw() == 0x200),
-        &mut || warm_ups += 1,
+        &mut |_| warm_ups += 1,
     )
     .unwrap();
     peer.join().unwrap();
@@ -81,8 +82,9 @@ fn the_road_waits_for_a_steady_run_of_active_heartbeats() {
     assert_eq!(armed.controller_overruns, 7);
     assert!(published >= sent, "{published} sets for {sent} heartbeats");
     assert!(warm_ups >= sent);
-    // The car was not stepped: the road has not started.
+    // The road has not started: its clock is at 0.
     assert_eq!(node.sim().steps(), 0);
+    assert!(!node.standing());
     // The road's first set is due a period after arming's last, on arming's grid.
     let due = armed
         .next_set_at
@@ -105,7 +107,7 @@ fn no_controller_is_a_clear_timeout() {
         Duration::from_millis(2),
         Duration::from_millis(100),
         &mut |_| {},
-        &mut || {},
+        &mut |_| {},
     )
     .unwrap_err();
     assert!(matches!(error, ArmError::Timeout(_)));
@@ -115,4 +117,90 @@ fn no_controller_is_a_clear_timeout() {
             .starts_with("no controller in control within 100ms"),
         "{error}"
     );
+}
+
+/// A controller that answers each SENSOR set with a force command (`seat` N at the seat,
+/// nothing at the corners) and an ACTIVE heartbeat, `sets` times.
+fn commanding_controller(bus: InProcessBus, sets: usize, seat: f64) -> std::thread::JoinHandle<()> {
+    let mut port = bus.port();
+    std::thread::spawn(move || {
+        let (mut hb_e2e, mut corners_e2e, mut seat_e2e) =
+            (E2eSender::new(), E2eSender::new(), E2eSender::new());
+        for _ in 0..sets {
+            while port
+                .recv_timeout(Duration::from_millis(500))
+                .unwrap()
+                .is_some_and(|r| r.frame().is_none_or(|f| f.id().raw() != 0x210))
+            {}
+            let mut corners = SuspCmdCorners::new();
+            corners.set_cmd_mode_value(suspension_dbc::CmdMode::Force);
+            corners_e2e.protect(SuspCmdCorners::SPEC, corners.bytes_mut());
+            let mut seat_frame = SuspCmdSeat::new();
+            seat_frame.set_cmd_force_seat(seat).unwrap();
+            seat_e2e.protect(SuspCmdSeat::SPEC, seat_frame.bytes_mut());
+            let mut hb = SuspdHeartbeat::new();
+            hb.set_suspd_state_value(SuspdState::Active);
+            hb_e2e.protect(SuspdHeartbeat::SPEC, hb.bytes_mut());
+            for f in [corners.to_frame(), seat_frame.to_frame(), {
+                CanFrame::from_payload(CanId::Standard(SuspdHeartbeat::ID), *hb.bytes())
+            }] {
+                if port.send(&f).is_err() {
+                    return;
+                }
+            }
+        }
+    })
+}
+
+#[test]
+fn the_standing_car_answers_commands_its_sensors_are_fresh_and_the_road_starts_with_it() {
+    let bus = InProcessBus::new();
+    let mut emulator = bus.port();
+    let sets = STEADY_HEARTBEATS as usize;
+    let peer = commanding_controller(bus.clone(), sets, 500.0);
+    let mut node = node().with_measurements(Measurements::Sensor);
+    let mut hub_readings = Vec::new();
+    arm(
+        &mut emulator,
+        &mut node,
+        Duration::from_millis(2),
+        Duration::from_secs(5),
+        &mut |f| {
+            if f.id().raw() == 0x211 {
+                // The four accelerations, without the counter and checksum.
+                let mut bytes = [0u8; 8];
+                bytes[..f.data().len()].copy_from_slice(f.data());
+                let bits = u64::from_le_bytes(bytes);
+                hub_readings.push(bits & ((1 << 52) - 1));
+            }
+        },
+        &mut |_| {},
+    )
+    .unwrap();
+    peer.join().unwrap();
+    // A car held still re-published one noisy reading: every set the same.
+    let mut distinct = hub_readings.clone();
+    distinct.sort_unstable();
+    distinct.dedup();
+    assert!(
+        2 * distinct.len() > hub_readings.len(),
+        "{} distinct hub readings in {} sets",
+        distinct.len(),
+        hub_readings.len()
+    );
+    // The road's car is the standing one: the seat force it was commanded is in its
+    // actuator and has moved the seat; the road's clock has not started.
+    let sim = node.sim();
+    assert_eq!(sim.steps(), 0);
+    assert!(
+        sim.actuators().forces()[4] > 0.0,
+        "{:?}",
+        sim.actuators().forces()
+    );
+    assert!(
+        sim.state()[plant_emulator::model::SEAT].abs() > 1e-9,
+        "{:?}",
+        sim.state()
+    );
+    assert_eq!(sim.watchdog(), plant_emulator::actuator::Watchdog::Ok);
 }

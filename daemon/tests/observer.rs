@@ -37,15 +37,18 @@ fn spectral_radius(m: &SMatrix<f64, NX, NX>, sigma: &[f64; NX]) -> f64 {
 fn the_riccati_solution_satisfies_its_equation_at_every_table_speed() {
     for speed in TABLE_SPEEDS {
         let m = DiscreteModel::new(&Vehicle::default(), &ObserverConfig::default(), speed, DT);
-        let r_inv = SMatrix::<f64, NY, NY>::from_fn(|i, j| if i == j { 1.0 / m.r[i] } else { 0.0 });
+        // Solved on the decorrelated model, as the gains are...
+        let r_inv = m.r.try_inverse().unwrap();
+        let phi = m.phi - m.s * r_inv * m.c;
+        let q = m.qd - m.s * r_inv * m.s.transpose();
         let g = m.c.transpose() * r_inv * m.c;
-        let p = filter_covariance(&m.phi, &g, &m.qd).unwrap();
-        // P = Φ P Φᵀ − Φ P Cᵀ (C P Cᵀ + R)⁻¹ C P Φᵀ + Qd
-        let r = SMatrix::<f64, NY, NY>::from_diagonal(&m.r.into());
-        let s = m.c * p * m.c.transpose() + r;
-        let rhs = m.phi * p * m.phi.transpose()
-            - m.phi * p * m.c.transpose() * s.try_inverse().unwrap() * m.c * p * m.phi.transpose()
-            + m.qd;
+        let p = filter_covariance(&phi, &g, &q).unwrap();
+        // ...it solves the equation with the noises correlated:
+        // P = Φ P Φᵀ + Qd − (Φ P Cᵀ + S)(C P Cᵀ + R)⁻¹(Φ P Cᵀ + S)ᵀ.
+        let innovation = m.c * p * m.c.transpose() + m.r;
+        let cross = m.phi * p * m.c.transpose() + m.s;
+        let rhs = m.phi * p * m.phi.transpose() + m.qd
+            - cross * innovation.try_inverse().unwrap() * cross.transpose();
         let residual = (rhs - p).norm() / p.norm();
         assert!(
             residual < 1e-9,
@@ -66,8 +69,8 @@ fn every_gain_of_the_default_configuration_gives_a_stable_filter() {
                 .map(|(i, g)| (sensor::NAMES[i], g.as_ref())),
         ) {
             let Some(g) = g else { continue };
-            // The estimation error evolves as e' = (I − K C) Φ e.
-            let closed = (SMatrix::<f64, NX, NX>::identity() - g.k * m.c) * m.phi;
+            // The prior's error evolves as e' = (Φ − (Φ K + L) C) e.
+            let closed = m.phi - (m.phi * g.k + g.l) * m.c;
             let rho = spectral_radius(&closed, &g.state_sigma);
             assert!(rho < 1.0, "{speed} m/s, {name}: spectral radius {rho}");
         }
@@ -75,20 +78,27 @@ fn every_gain_of_the_default_configuration_gives_a_stable_filter() {
 }
 
 #[test]
-fn only_a_hub_accelerometer_or_the_seat_accelerometer_can_be_left_out() {
+fn no_sensor_of_the_default_car_can_be_left_out() {
     // Each ride height and the seat deflection sensor are the only measure of their static
     // deflection (a slow force and an offset look alike to the rest), the body
-    // accelerometer of the body's heave, each gyro of its rate.
+    // accelerometer of the body's heave, each gyro of its rate. Each accelerometer is what
+    // its mass's velocity is integrated from: without a hub accelerometer its wheel's rate
+    // is known about 4 times worse, without the seat's the seat's rate 8 times, past the
+    // 3 times a set may lose.
     let m = DiscreteModel::new(&Vehicle::default(), &ObserverConfig::default(), 20.0, DT);
     let set = GainSet::new(&m).unwrap();
     let can_go: Vec<&str> = (0..NY)
         .filter(|&i| set.without[i].is_some())
         .map(|i| sensor::NAMES[i])
         .collect();
-    assert_eq!(
-        can_go,
-        ["hub_fl", "hub_fr", "hub_rl", "hub_rr", "seat_accel"]
-    );
+    assert_eq!(can_go, Vec::<&str>::new());
+    for (i, rate) in [(sensor::HUB, 8), (sensor::SEAT_ACCEL, 12)] {
+        let mut used = m.fitted;
+        used[i] = false;
+        let without = gain(&m, &used).unwrap();
+        let ratio = without.state_sigma[rate] / set.all.state_sigma[rate];
+        assert!(ratio > 3.0, "{}: {ratio}", sensor::NAMES[i]);
+    }
 }
 
 #[test]

@@ -145,8 +145,8 @@ fn on_a_training_road_the_estimated_rates_and_deflections_follow_the_car() {
                 100.0 * share
             );
             // The goal is 10 % of the passive car's RMS on the validation roads; here, on a
-            // training road, 12 % bounds what the default configuration gives (8.9 % at
-            // most, seat rate under LQR).
+            // training road, 12 % bounds what the default configuration gives (7.4 % at
+            // most, the passive car's heave rate).
             assert!(share <= 0.12, "{law:?} {name}: {:.1} %", 100.0 * share);
         }
         for (c, e) in r.deflection_error.iter().enumerate() {
@@ -172,17 +172,17 @@ fn no_sensor_is_flagged_in_two_minutes_of_a_training_road() {
 
 #[test]
 fn a_ride_height_reading_half_as_much_again_is_flagged_as_itself() {
-    // A 50 % gain error from t = 3 s at each corner: flagged within 1 s, and as that sensor.
-    // Since the filter learns the gyro biases (gyro_bias_walk 1e-3) the rear corners take
-    // 0.83-0.86 s under anfsmc-eq-fixed (within 0.2 s before); under anfsmc-fixed and
-    // semi-active the front right is not flagged within 1 s at all. (Faults of other kinds
-    // are not all isolated yet; see the README.)
+    // A 50 % gain error from t = 3 s at each corner: flagged within 0.2 s, and as that
+    // sensor. Under anfsmc-eq-fixed the fronts are flagged at once, the rears after 90 and
+    // 142 ms (0.83-0.86 s while the accelerometers' noise left out the unmodelled force).
+    // (Faults of other kinds are not all isolated yet; see the README.)
     for corner in 0..4 {
         let name = sensor::NAMES[sensor::RIDE + corner];
         let r = run(LawName::AnfsmcEqFixed, 5.0, Some(&format!("{name}:gain@3")));
         let first = r.flags.first().copied();
+        eprintln!("{name}: first flag {first:?}");
         assert!(
-            first.is_some_and(|(t, s)| s == sensor::RIDE + corner && t - 3.0 <= 1.0),
+            first.is_some_and(|(t, s)| s == sensor::RIDE + corner && t - 3.0 <= 0.2),
             "{name}: first flag {first:?}"
         );
     }

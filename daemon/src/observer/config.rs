@@ -13,7 +13,8 @@ pub struct ObserverConfig {
     /// cycles/m: the low-frequency break of the road model (first-order Gauss-Markov).
     pub road_break: f64,
     /// N: σ per cycle of the force the linear model misses at each corner and at the seat
-    /// (progressive springs, asymmetric dampers, friction, the actuators' rate limit).
+    /// (progressive springs, asymmetric dampers, friction, the actuators' rate limit); the
+    /// accelerometers feel it at once, so it is in their noise too.
     pub unmodelled_force: f64,
     /// N/√s: random walk of the slowly varying force at each corner the linear model misses
     /// (the mean force of asymmetric dampers, which grows with the road's roughness).

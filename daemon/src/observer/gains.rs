@@ -16,6 +16,9 @@ pub type MatK = SMatrix<f64, NX, NY>;
 pub struct Gain {
     /// x̂ = x⁻ + K ν; the columns of sensors outside the set are zero.
     pub k: MatK,
+    /// The next prior gains L ν: what the accelerometers told of this step's unmodelled
+    /// force, beyond what the update made of it (S R⁻¹ (I − C K)).
+    pub l: MatK,
     /// Each sensor's prior innovation variance C P Cᵀ + R (its own, inside the set or not).
     pub innovation_variance: [f64; NY],
     /// The prior error σ of each state (square roots of P's diagonal).
@@ -31,33 +34,54 @@ pub enum GainError {
 }
 
 /// The gain for the sensors marked in `used`.
+///
+/// The process and sensor noise are correlated (S): the filter is solved on the equivalent
+/// model x' = (Φ − S R⁻¹ C) x + S R⁻¹ y + w̃ with Q̃ = Q − S R⁻¹ Sᵀ, whose noise is not.
 pub fn gain(model: &DiscreteModel, used: &[bool; NY]) -> Result<Gain, GainError> {
+    type MatR = SMatrix<f64, NY, NY>;
     let mut c_used = model.c;
+    let mut s_used = model.s;
+    // Sensors outside the set: no row, no correlation, a unit variance that nothing reads.
+    let r_used = MatR::from_fn(|i, j| match (used[i] && used[j], i == j) {
+        (true, _) => model.r[(i, j)],
+        (false, true) => 1.0,
+        (false, false) => 0.0,
+    });
     for (i, u) in used.iter().enumerate() {
         if !u {
             c_used.row_mut(i).fill(0.0);
+            s_used.column_mut(i).fill(0.0);
         }
     }
-    let r_inv = SMatrix::<f64, NY, NY>::from_fn(|i, j| {
-        if i == j && used[i] {
-            1.0 / model.r[i]
-        } else {
-            0.0
-        }
-    });
+    let r_inv = r_used.try_inverse().ok_or(GainError::NotConverged)?;
+    let s_r_inv = s_used * r_inv;
+    let phi = model.phi - s_r_inv * c_used;
+    let q = model.qd - s_r_inv * s_used.transpose();
+    let q = 0.5 * (q + q.transpose());
     let g: MatX = c_used.transpose() * r_inv * c_used;
-    let p = filter_covariance(&model.phi, &g, &model.qd).ok_or(GainError::NotConverged)?;
-    let r = SMatrix::<f64, NY, NY>::from_diagonal(&model.r.into());
-    let s = c_used * p * c_used.transpose() + r;
-    let s_inv = s.try_inverse().ok_or(GainError::NotConverged)?;
-    let k = p * c_used.transpose() * s_inv;
+    let g = 0.5 * (g + g.transpose());
+    let p = filter_covariance(&phi, &g, &q).ok_or(GainError::NotConverged)?;
+    let innovation = c_used * p * c_used.transpose() + r_used;
+    let innovation_inv = innovation.try_inverse().ok_or(GainError::NotConverged)?;
+    let k = p * c_used.transpose() * innovation_inv;
+    let mut l = s_r_inv * (MatR::identity() - c_used * k);
+    let mut k = k;
+    // Subnormal entries (the correlation reaches only the accelerometers' masses) would make
+    // every cycle's product slow for nothing.
+    for v in k.iter_mut().chain(l.iter_mut()) {
+        if v.abs() < f64::MIN_POSITIVE {
+            *v = 0.0;
+        }
+    }
     let full = model.c * p * model.c.transpose();
-    let innovation_variance = std::array::from_fn(|i| full[(i, i)] + model.r[i]);
-    if !(k.iter().all(|v| v.is_finite()) && innovation_variance.iter().all(|v| *v > 0.0)) {
+    let innovation_variance = std::array::from_fn(|i| full[(i, i)] + model.r[(i, i)]);
+    let finite = k.iter().chain(l.iter()).all(|v| v.is_finite());
+    if !(finite && innovation_variance.iter().all(|v| *v > 0.0)) {
         return Err(GainError::NotConverged);
     }
     Ok(Gain {
         k,
+        l,
         innovation_variance,
         state_sigma: std::array::from_fn(|i| p[(i, i)].max(0.0).sqrt()),
     })

@@ -96,6 +96,8 @@ pub struct Observer {
     table: Vec<SpeedDesign>,
     current: usize,
     x: SVector<f64, NX>,
+    /// What the last update's accelerometers add to the next prior (L ν).
+    carry: SVector<f64, NX>,
     input: SVector<f64, M>,
     monitor: InnovationMonitor,
     nominal_damping: f64,
@@ -129,6 +131,7 @@ impl Observer {
             table,
             current: 0,
             x: SVector::zeros(),
+            carry: SVector::zeros(),
             input: SVector::zeros(),
             monitor: InnovationMonitor::new(
                 config.chi2_window,
@@ -175,6 +178,7 @@ impl Observer {
     /// Back to rest, every flag cleared (failsafe, restart of the bench).
     pub fn reset(&mut self) {
         self.x = SVector::zeros();
+        self.carry = SVector::zeros();
         self.input = SVector::zeros();
         self.monitor.reset();
     }
@@ -226,6 +230,7 @@ impl Observer {
             Some(y) => self.step_after(y, 1),
             None => {
                 self.x = self.predicted();
+                self.carry = SVector::zeros();
                 self.predicted_cycles += 1;
                 self.estimate(EstimateStatus::Predicted, Change::None)
             }
@@ -234,7 +239,7 @@ impl Observer {
 
     fn predicted(&self) -> SVector<f64, NX> {
         let design = &self.table[self.current];
-        design.model.phi * self.x + design.model.gamma * self.input
+        design.model.phi * self.x + design.model.gamma * self.input + self.carry
     }
 
     /// A reading taken `periods` control periods after the one the estimate stands at:
@@ -244,8 +249,11 @@ impl Observer {
     pub fn step_after(&mut self, y: &SensorReading, periods: u32) -> Estimate {
         let design = &self.table[self.current];
         let mut prior = self.x;
-        for _ in 0..periods {
+        for period in 0..periods {
             prior = design.model.phi * prior + design.model.gamma * self.input;
+            if period == 0 {
+                prior += self.carry;
+            }
         }
         self.predicted_cycles += u64::from(periods.saturating_sub(1));
         let predicted = design.model.c * prior;
@@ -265,16 +273,16 @@ impl Observer {
         } else {
             self.monitor.observe(&nu, &variance, &fitted)
         };
-        let (status, x) = match self.gain() {
-            Some(g) => (EstimateStatus::Updated, prior + g.k * SVector::from(nu)),
+        let (status, gain) = match self.gain() {
+            Some(g) => (EstimateStatus::Updated, g),
             // The loop is in failsafe: the full gain on every sensor keeps the filter stable
             // (a gain with a column zeroed is not), so a sensor that recovers can clear.
-            None => (
-                EstimateStatus::Unobservable,
-                prior + design.gains.all.k * SVector::from(nu),
-            ),
+            None => (EstimateStatus::Unobservable, &design.gains.all),
         };
-        self.x = x;
+        let nu = SVector::from(nu);
+        let (correction, carry) = (gain.k * nu, gain.l * nu);
+        self.x = prior + correction;
+        self.carry = carry;
         self.estimate(status, change)
     }
 

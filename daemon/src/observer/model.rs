@@ -70,6 +70,10 @@ pub type MatX = SMatrix<f64, NX, NX>;
 pub type MatU = SMatrix<f64, NX, M>;
 /// Measurement matrix.
 pub type MatC = SMatrix<f64, NY, NX>;
+/// Sensor noise covariance.
+pub type MatR = SMatrix<f64, NY, NY>;
+/// Covariance of the process noise with the sensor noise of the same step.
+pub type MatS = SMatrix<f64, NX, NY>;
 
 /// The discrete model at one speed and control period.
 #[derive(Debug, Clone)]
@@ -82,8 +86,13 @@ pub struct DiscreteModel {
     pub c: MatC,
     /// Process noise covariance per step.
     pub qd: MatX,
-    /// Sensor noise variances (with quantisation).
-    pub r: [f64; NY],
+    /// Sensor noise covariance: each sensor's own noise and quantisation, and in the
+    /// accelerometers the unmodelled force of the step, which they feel at once (so hub and
+    /// body accelerometers of a corner share it).
+    pub r: MatR,
+    /// E[w vᵀ]: the same unmodelled force is process noise of the step and noise of the
+    /// accelerometers read at its start.
+    pub s: MatS,
     /// Sensors the car has: those the configuration lists (no seat: no seat sensors).
     pub fitted: [bool; NY],
 }
@@ -93,13 +102,31 @@ const RESOLUTION: [f64; NY] = [
     1e-4, 1e-4, 1e-4, 1e-4, 0.05, 0.05, 0.05, 0.05, 0.005, 0.001, 0.001, 0.005, 1e-4,
 ];
 
-/// Continuous model: ẋ = A x + B u, y = C x, with process noise intensity Qc.
-fn continuous(
-    vehicle: &Vehicle,
-    config: &ObserverConfig,
-    speed: f64,
-    dt: f64,
-) -> (MatX, MatU, MatC, MatX) {
+/// The continuous model.
+struct Continuous {
+    /// ẋ = A x + B u + Bf f + (road and bias walks).
+    a: MatX,
+    b: MatU,
+    /// Where the unmodelled forces f act: where the suspension and seat forces act.
+    bf: MatU,
+    /// y = C x + Cf f + v: the accelerometers feel f at once.
+    c: MatC,
+    cf: SMatrix<f64, NY, M>,
+    /// Intensity of the road's driving noise and of the biases' walks.
+    qc: MatX,
+}
+
+/// The accelerometers' rows: which state's derivative each reads.
+const ACCELEROMETERS: [(usize, usize); 6] = [
+    (sensor::HUB, 8),
+    (sensor::HUB + 1, 9),
+    (sensor::HUB + 2, 10),
+    (sensor::HUB + 3, 11),
+    (sensor::BODY_ACCEL, 13),
+    (sensor::SEAT_ACCEL, 12),
+];
+
+fn continuous(vehicle: &Vehicle, config: &ObserverConfig, speed: f64) -> Continuous {
     let (a21, b21) = augmented_model(vehicle);
     let mut a = MatX::zeros();
     let mut b = MatU::zeros();
@@ -132,34 +159,30 @@ fn continuous(
         }
         c.set_row(sensor::HUB + corner, &a.row(8 + corner));
     }
-    c.set_row(sensor::BODY_ACCEL, &a.row(8 + 5));
+    c.set_row(sensor::BODY_ACCEL, &a.row(13));
     c[(sensor::BODY_ACCEL, ACCEL_BIAS)] = 1.0;
     c[(sensor::PITCH_RATE, 8 + 6)] = 1.0;
     c[(sensor::PITCH_RATE, GYRO_BIAS)] = 1.0;
     c[(sensor::ROLL_RATE, 8 + 7)] = 1.0;
     c[(sensor::ROLL_RATE, GYRO_BIAS + 1)] = 1.0;
     if vehicle.has_seat() {
-        c.set_row(sensor::SEAT_ACCEL, &a.row(8 + 4));
+        c.set_row(sensor::SEAT_ACCEL, &a.row(12));
         for (j, v) in seat_gradient(vehicle).iter().enumerate() {
             c[(sensor::SEAT_DEFLECTION, j)] = *v;
         }
     }
-    // Process noise: unmodelled forces through the actuators' input directions (they act
-    // where the suspension and seat forces act), the road's driving noise (ISO 8608: a
+    let model_b = crate::design_model::DesignModel::of(vehicle).b;
+    let bf = MatU::from_fn(|i, k| if i < 16 { model_b[(i, k)] } else { 0.0 });
+    let mut cf = SMatrix::<f64, NY, M>::zeros();
+    for (sensor, state) in ACCELEROMETERS {
+        if sensor != sensor::SEAT_ACCEL || vehicle.has_seat() {
+            cf.set_row(sensor, &bf.row(state));
+        }
+    }
+    // Process noise besides the unmodelled forces: the road's driving noise (ISO 8608: a
     // one-sided Gd(n0) (n/n0)⁻² becomes white road velocity of intensity 2π² Gd n0² V), and
     // the sensor biases' walks.
     let mut qc = MatX::zeros();
-    let force_intensity = config.unmodelled_force.powi(2) * dt;
-    let model_b = crate::design_model::DesignModel::of(vehicle).b;
-    for i in 0..16 {
-        for j in 0..16 {
-            let mut v = 0.0;
-            for k in 0..M {
-                v += model_b[(i, k)] * model_b[(j, k)];
-            }
-            qc[(i, j)] = v * force_intensity;
-        }
-    }
     let n0: f64 = 0.1;
     let road_intensity =
         2.0 * std::f64::consts::PI.powi(2) * config.road_roughness * n0 * n0 * speed;
@@ -179,20 +202,37 @@ fn continuous(
     qc[(ACCEL_BIAS, ACCEL_BIAS)] = config.body_accel_bias_walk.powi(2);
     qc[(GYRO_BIAS, GYRO_BIAS)] = config.gyro_bias_walk.powi(2);
     qc[(GYRO_BIAS + 1, GYRO_BIAS + 1)] = config.gyro_bias_walk.powi(2);
-    (a, b, c, qc)
+    Continuous {
+        a,
+        b,
+        bf,
+        c,
+        cf,
+        qc,
+    }
 }
 
 impl DiscreteModel {
     /// The model of `vehicle` at `speed` (m/s) and control period `dt` (s).
     pub fn new(vehicle: &Vehicle, config: &ObserverConfig, speed: f64, dt: f64) -> Self {
-        let (a, b, c, qc) = continuous(vehicle, config, speed, dt);
-        // Φ and Γ: zero-order hold of the commanded forces.
-        let mut hold = DMatrix::<f64>::zeros(NX + M, NX + M);
+        let Continuous {
+            a,
+            b,
+            bf,
+            c,
+            cf,
+            qc,
+        } = continuous(vehicle, config, speed);
+        // Φ, Γ and Γf: zero-order hold of the commanded forces and of the unmodelled ones
+        // (white, σ `unmodelled_force` each step, held through it).
+        let mut hold = DMatrix::<f64>::zeros(NX + 2 * M, NX + 2 * M);
         hold.view_mut((0, 0), (NX, NX)).copy_from(&(a * dt));
         hold.view_mut((0, NX), (NX, M)).copy_from(&(b * dt));
+        hold.view_mut((0, NX + M), (NX, M)).copy_from(&(bf * dt));
         let e = hold.exp();
         let phi = MatX::from_fn(|i, j| e[(i, j)]);
         let gamma = MatU::from_fn(|i, j| e[(i, NX + j)]);
+        let gamma_f = MatU::from_fn(|i, j| e[(i, NX + M + j)]);
         // Qd by Van Loan: exp([[-A, Qc], [0, Aᵀ]] dt) = [[·, Φ⁻¹ Qd], [0, Φᵀ]].
         let mut van_loan = DMatrix::<f64>::zeros(2 * NX, 2 * NX);
         van_loan.view_mut((0, 0), (NX, NX)).copy_from(&(-a * dt));
@@ -202,7 +242,8 @@ impl DiscreteModel {
             .copy_from(&(a.transpose() * dt));
         let f = van_loan.exp();
         let upper = MatX::from_fn(|i, j| f[(i, NX + j)]);
-        let qd = phi * upper;
+        let force_variance = config.unmodelled_force.powi(2);
+        let qd = phi * upper + gamma_f * gamma_f.transpose() * force_variance;
         let qd = 0.5 * (qd + qd.transpose());
         let sigma = [
             config.ride_height_noise,
@@ -219,7 +260,16 @@ impl DiscreteModel {
             config.seat_accel_noise,
             config.ride_height_noise,
         ];
-        let r = std::array::from_fn(|i| sigma[i].powi(2) + RESOLUTION[i].powi(2) / 12.0);
+        let own = MatR::from_fn(|i, j| {
+            if i == j {
+                sigma[i].powi(2) + RESOLUTION[i].powi(2) / 12.0
+            } else {
+                0.0
+            }
+        });
+        let r = own + cf * cf.transpose() * force_variance;
+        let r = 0.5 * (r + r.transpose());
+        let s = gamma_f * cf.transpose() * force_variance;
         let mut fitted = config.fitted().unwrap_or([true; NY]);
         if !vehicle.has_seat() {
             fitted[sensor::SEAT_ACCEL] = false;
@@ -231,6 +281,7 @@ impl DiscreteModel {
             c,
             qd,
             r,
+            s,
             fitted,
         }
     }

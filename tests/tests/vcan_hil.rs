@@ -14,6 +14,7 @@ use hil::compare::Bench;
 use hil::hil_run::{choose_bus, kill_term, run, sibling_binaries, wait_with_limit, HilRun};
 use hil::realtime::RealtimePlan;
 use plant_emulator::road::RoadSpec;
+use suspd::config::Measurements;
 use suspd::laws::LawName;
 
 #[path = "util/can_receivers.rs"]
@@ -50,9 +51,14 @@ fn spec(name: &str, lockstep: bool, duration: f64) -> HilRun {
     }
 }
 
-fn in_process(duration: f64, control_rate_hz: f64) -> serde_json::Value {
+fn in_process(
+    duration: f64,
+    control_rate_hz: f64,
+    measurements: Measurements,
+) -> serde_json::Value {
     let mut bench = Bench::new(RoadSpec::PaperBumps, 20.0, 1, Some(duration)).unwrap();
     bench.control_rate_hz = control_rate_hz;
+    bench.measurements = measurements;
     serde_json::to_value(
         hil::lockstep::run(&bench.spec(LawName::AnfsmcEq), |_| {})
             .unwrap()
@@ -76,7 +82,7 @@ fn lockstep_on_vcan0_matches_the_in_process_loop_byte_for_byte() {
     assert_eq!(report["bus"], "SocketCAN vcan0");
     assert_eq!(
         serde_json::to_string(&report["metrics"]).unwrap(),
-        serde_json::to_string(&in_process(6.0, 500.0)).unwrap()
+        serde_json::to_string(&in_process(6.0, 500.0, Measurements::State)).unwrap()
     );
     // SocketCAN gives kernel RX timestamps: the sensor-to-actuator figure exists.
     assert!(
@@ -89,6 +95,29 @@ fn lockstep_on_vcan0_matches_the_in_process_loop_byte_for_byte() {
         "vcan0 lockstep latency: {}",
         report["latency"]["sensor_to_actuator"]
     );
+}
+
+#[test]
+#[ignore = "needs a real vcan0: run through tests/vcan-harness (tests/run-all does)"]
+fn lockstep_on_the_sensor_path_on_vcan0_matches_the_in_process_loop_byte_for_byte() {
+    // The default path: the emulator's sensors (noise on, seeded) and suspd's observer, as
+    // two processes on vcan0 and in one: the same readings, estimates and commands.
+    let sensor = HilRun {
+        measurements: "sensor".into(),
+        ..spec("vcan-lockstep-sensor", true, 6.0)
+    };
+    let report =
+        serde_json::to_value(run(&sensor, choose_bus(Some("vcan0")).unwrap(), |_| {}).unwrap())
+            .unwrap();
+    assert_eq!(report["bus"], "SocketCAN vcan0");
+    assert_eq!(
+        serde_json::to_string(&report["metrics"]).unwrap(),
+        serde_json::to_string(&in_process(6.0, 500.0, Measurements::Sensor)).unwrap()
+    );
+    assert_eq!(report["faults"]["failsafe_entries"], 0);
+    // The SENSOR group was on the wire, not STATE.
+    let log = std::fs::read_to_string(sensor.out.join("can.log")).unwrap();
+    assert!(log.contains(" vcan0 210#") && !log.contains(" vcan0 200#"));
 }
 
 #[test]
@@ -108,7 +137,7 @@ fn measurement_real_time_on_vcan0_in_the_vm() {
     let report =
         serde_json::to_value(run(&realtime, choose_bus(Some("vcan0")).unwrap(), |_| {}).unwrap())
             .unwrap();
-    let reference = in_process(4.0, VM_REAL_TIME_RATE_HZ);
+    let reference = in_process(4.0, VM_REAL_TIME_RATE_HZ, Measurements::State);
     let faults = &report["faults"];
     eprintln!(
         "vcan0 real time: overruns {}, failsafe entries {}, watchdog trips {}",

@@ -103,6 +103,9 @@ pub struct HilRun {
     pub bin_dir: PathBuf,
     /// Scheduling of both processes.
     pub realtime: RealtimePlan,
+    /// Sensor faults the emulator injects, as `plant-emulator run --sensor-fault` takes them
+    /// (SENSOR:KIND@START[+DURATION]; the sensor path only).
+    pub sensor_faults: Vec<String>,
 }
 
 /// Which bus the two processes share: (suspd's spec, the emulator's spec, a description).
@@ -285,6 +288,9 @@ pub fn run(
     }
     if let Some(rate) = spec.rate_hz {
         emulator_cmd.args(["--rate", &rate.to_string()]);
+    }
+    for fault in &spec.sensor_faults {
+        emulator_cmd.args(["--sensor-fault", fault]);
     }
     if spec.lockstep {
         emulator_cmd.arg("--lockstep");

@@ -387,6 +387,7 @@ fn suspd_stage(
         out: dir.to_path_buf(),
         bin_dir: spec.bin_dir.clone(),
         realtime: spec.realtime.clone(),
+        sensor_faults: Vec::new(),
     };
     let report = hil_run::run(&run, hil_run::choose_bus(spec.bus.as_deref())?, |_| {})?;
     Ok(SuspdSlice {

@@ -48,6 +48,7 @@ fn spec(name: &str, lockstep: bool, duration: Option<f64>) -> HilRun {
         out: out_dir(name),
         bin_dir: sibling_binaries().unwrap(),
         realtime: RealtimePlan::where_permitted(),
+        sensor_faults: Vec::new(),
     }
 }
 
@@ -232,6 +233,62 @@ fn real_time_between_processes_has_at_most_one_failsafe_and_without_one_stays_wi
         }
     }
     eprintln!("latency: {}", report["latency"]);
+}
+
+/// The estimate log's rows from `first_step` on: (step, status).
+fn estimate_statuses(dir: &Path, first_step: u64) -> Vec<(u64, String)> {
+    let mut reader = csv::Reader::from_path(dir.join("estimates.csv")).unwrap();
+    let headers = reader.headers().unwrap().clone();
+    let column = |name: &str| headers.iter().position(|h| h == name).unwrap();
+    let (step, status) = (column("step"), column("status"));
+    reader
+        .records()
+        .map(|r| {
+            let r = r.unwrap();
+            (r[step].parse().unwrap(), r[status].to_string())
+        })
+        .filter(|(k, _)| *k >= first_step)
+        .collect()
+}
+
+#[test]
+fn sensor_faults_injected_in_a_real_time_run_over_udp_are_flagged_within_100_ms() {
+    let _serial = serial();
+    // One fault of each kind the observer isolates within 100 ms on a rough road (a stuck
+    // and a 50 % gain ride height, a 10 σ bias step on the seat deflection; see the
+    // README's sweep), from t = 3 s of iso8608:C. On the default car no sensor can be
+    // left out, so the flag means failsafe: the estimate log's first unobservable row.
+    for (name, fault) in [
+        ("stuck", "ride_fr:stuck@3"),
+        ("gain", "ride_fr:gain@3"),
+        ("bias", "seat_deflection:bias@3"),
+    ] {
+        let run_spec = HilRun {
+            road: "iso8608:C".into(),
+            controller: "anfsmc-eq-fixed".into(),
+            sensor_faults: vec![fault.into()],
+            ..spec(&format!("run-fault-{name}"), false, Some(4.0))
+        };
+        let report =
+            serde_json::to_value(run(&run_spec, choose_bus(Some("udp")).unwrap(), |_| {}).unwrap())
+                .unwrap();
+        let flagged = report["faults"]["rejected_by_kind"]["SensorFlagged"]
+            .as_u64()
+            .unwrap();
+        let fault_step = 1500;
+        let rows = estimate_statuses(&run_spec.out, 1);
+        let first = rows
+            .iter()
+            .find(|(_, status)| status == "unobservable")
+            .map(|(k, _)| *k);
+        eprintln!("{fault}: {flagged} flags, first unobservable estimate at step {first:?}");
+        assert!(flagged >= 1, "{fault}: not flagged: {}", report["faults"]);
+        let first = first.unwrap_or(u64::MAX);
+        assert!(
+            (fault_step..=fault_step + 50).contains(&first),
+            "{fault}: first unobservable estimate at step {first}, the fault from {fault_step}"
+        );
+    }
 }
 
 #[test]

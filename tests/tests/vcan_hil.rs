@@ -48,6 +48,7 @@ fn spec(name: &str, lockstep: bool, duration: f64) -> HilRun {
         out,
         bin_dir: sibling_binaries().unwrap(),
         realtime: RealtimePlan::where_permitted(),
+        sensor_faults: Vec::new(),
     }
 }
 

@@ -201,6 +201,12 @@ struct RunArgs {
     /// default scheduler for the whole run.
     #[arg(long, value_enum, default_value_t = Load::Off)]
     load: Load,
+    /// With `--measurements sensor`: a sensor fault the emulator injects,
+    /// SENSOR:KIND@START[+DURATION] (repeatable; as `plant-emulator run --sensor-fault`),
+    /// e.g. `ride_fr:stuck@3`. Sensors: ride_fl..ride_rr, hub_fl..hub_rr, body_accel,
+    /// pitch_rate, roll_rate, seat_accel, seat_deflection; kinds: stuck, bias, gain, missing.
+    #[arg(long, value_name = "FAULT")]
+    sensor_fault: Vec<plant_emulator::sensor_faults::SensorFault>,
 }
 
 #[derive(clap::Args, Debug)]
@@ -423,6 +429,11 @@ fn compare(args: &CompareArgs) -> Result<()> {
 }
 
 fn hil_run(args: &RunArgs) -> Result<()> {
+    if !args.sensor_fault.is_empty() && args.measurements != "sensor" {
+        return Err(anyhow::anyhow!(
+            "--sensor-fault needs --measurements sensor (the STATE group has no sensors)"
+        ));
+    }
     let spec = hil::hil_run::HilRun {
         controller: args.controller.as_str().to_string(),
         road: args.drive.road.to_string(),
@@ -433,6 +444,7 @@ fn hil_run(args: &RunArgs) -> Result<()> {
         frame_triggered: false,
         measurements: args.measurements.clone(),
         rate_hz: None,
+        sensor_faults: args.sensor_fault.iter().map(|f| f.to_string()).collect(),
         bus: args.bus.clone(),
         out: args.out.clone(),
         bin_dir: hil::hil_run::sibling_binaries()?,

@@ -69,49 +69,41 @@ pub fn arm(
     warm_up: &mut dyn FnMut(&PlantNode),
 ) -> Result<Armed, ArmError> {
     node.begin_standing();
-    let armed = arm_standing(bus, node, period, timeout, log, warm_up);
+    // The road's car takes over however arming ends.
+    let armed = (|| -> Result<Armed, ArmError> {
+        let mut heartbeats = Heartbeats::default();
+        let start = Instant::now();
+        let mut cycle = 0u32;
+        loop {
+            if start.elapsed() > timeout {
+                return Err(ArmError::Timeout(timeout));
+            }
+            let set: Vec<canbus::CanFrame> = node.measurement_frames().collect();
+            bus.send_together(&set)?;
+            for f in &set {
+                log(f);
+            }
+            let step_at = start + period.mul_f64(f64::from(cycle) + 1.0 - COMPUTE_MARGIN);
+            cycle += 1;
+            let deadline = start + period * cycle;
+            // As on the road: the commands that came by late in the cycle drive its plant steps.
+            let mut armed = heartbeats.read_until(bus, node, step_at, log)?;
+            node.advance();
+            warm_up(node);
+            if armed.is_none() {
+                armed = heartbeats.read_until(bus, node, deadline, log)?;
+            }
+            if let Some(a) = armed {
+                return Ok(Armed {
+                    waited_s: start.elapsed().as_secs_f64(),
+                    next_set_at: Some(deadline),
+                    ..a
+                });
+            }
+        }
+    })();
     node.end_standing();
     armed
-}
-
-fn arm_standing(
-    bus: &mut dyn Transport,
-    node: &mut PlantNode,
-    period: Duration,
-    timeout: Duration,
-    log: &mut dyn FnMut(&canbus::CanFrame),
-    warm_up: &mut dyn FnMut(&PlantNode),
-) -> Result<Armed, ArmError> {
-    let mut heartbeats = Heartbeats::default();
-    let start = Instant::now();
-    let mut cycle = 0u32;
-    loop {
-        if start.elapsed() > timeout {
-            return Err(ArmError::Timeout(timeout));
-        }
-        let set: Vec<canbus::CanFrame> = node.measurement_frames().collect();
-        bus.send_together(&set)?;
-        for f in &set {
-            log(f);
-        }
-        let step_at = start + period.mul_f64(f64::from(cycle) + 1.0 - COMPUTE_MARGIN);
-        cycle += 1;
-        let deadline = start + period * cycle;
-        // As on the road: the commands that came by late in the cycle drive its plant steps.
-        let mut armed = heartbeats.read_until(bus, node, step_at, log)?;
-        node.advance();
-        warm_up(node);
-        if armed.is_none() {
-            armed = heartbeats.read_until(bus, node, deadline, log)?;
-        }
-        if let Some(a) = armed {
-            return Ok(Armed {
-                waited_s: start.elapsed().as_secs_f64(),
-                next_set_at: Some(deadline),
-                ..a
-            });
-        }
-    }
 }
 
 /// The share of a real-time cycle kept for the plant's own steps after its commands are read.

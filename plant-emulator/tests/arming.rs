@@ -19,6 +19,25 @@ fn node() -> PlantNode {
     PlantNode::new(sim, 2, false, E2eConfig::default())
 }
 
+/// Receives until a frame with `id` (the first of a set) arrives, or 500 ms pass.
+fn wait_for(port: &mut canbus::InProcessPort, id: u32) {
+    while port
+        .recv_timeout(Duration::from_millis(500))
+        .unwrap()
+        .is_some_and(|r| r.frame().is_none_or(|f| f.id().raw() != id))
+    {}
+}
+
+/// A heartbeat frame, E2E-protected by `e2e`.
+fn heartbeat(e2e: &mut E2eSender, state: SuspdState, entries: f64) -> CanFrame {
+    let mut hb = SuspdHeartbeat::new();
+    hb.set_suspd_state_value(state);
+    hb.set_failsafe_entries(entries).unwrap();
+    hb.set_overruns(7.0).unwrap();
+    e2e.protect(SuspdHeartbeat::SPEC, hb.bytes_mut());
+    CanFrame::from_payload(CanId::Standard(SuspdHeartbeat::ID), *hb.bytes())
+}
+
 /// A controller's heartbeats: each (state, failsafe entries) sent once the emulator has
 /// published a set.
 fn controller(bus: InProcessBus, beats: Vec<(SuspdState, f64)>) -> std::thread::JoinHandle<()> {
@@ -27,18 +46,8 @@ fn controller(bus: InProcessBus, beats: Vec<(SuspdState, f64)>) -> std::thread::
         let mut e2e = E2eSender::new();
         for (state, entries) in beats {
             // Wait for a STATE set, then answer it with a heartbeat.
-            while port
-                .recv_timeout(Duration::from_millis(500))
-                .unwrap()
-                .is_some_and(|r| r.frame().is_none_or(|f| f.id().raw() != 0x200))
-            {}
-            let mut hb = SuspdHeartbeat::new();
-            hb.set_suspd_state_value(state);
-            hb.set_failsafe_entries(entries).unwrap();
-            hb.set_overruns(7.0).unwrap();
-            e2e.protect(SuspdHeartbeat::SPEC, hb.bytes_mut());
-            let f = CanFrame::from_payload(CanId::Standard(SuspdHeartbeat::ID), *hb.bytes());
-            if port.send(&f).is_err() {
+            wait_for(&mut port, 0x200);
+            if port.send(&heartbeat(&mut e2e, state, entries)).is_err() {
                 return;
             }
         }
@@ -127,23 +136,15 @@ fn commanding_controller(bus: InProcessBus, sets: usize, seat: f64) -> std::thre
         let (mut hb_e2e, mut corners_e2e, mut seat_e2e) =
             (E2eSender::new(), E2eSender::new(), E2eSender::new());
         for _ in 0..sets {
-            while port
-                .recv_timeout(Duration::from_millis(500))
-                .unwrap()
-                .is_some_and(|r| r.frame().is_none_or(|f| f.id().raw() != 0x210))
-            {}
+            wait_for(&mut port, 0x210);
             let mut corners = SuspCmdCorners::new();
             corners.set_cmd_mode_value(suspension_dbc::CmdMode::Force);
             corners_e2e.protect(SuspCmdCorners::SPEC, corners.bytes_mut());
             let mut seat_frame = SuspCmdSeat::new();
             seat_frame.set_cmd_force_seat(seat).unwrap();
             seat_e2e.protect(SuspCmdSeat::SPEC, seat_frame.bytes_mut());
-            let mut hb = SuspdHeartbeat::new();
-            hb.set_suspd_state_value(SuspdState::Active);
-            hb_e2e.protect(SuspdHeartbeat::SPEC, hb.bytes_mut());
-            for f in [corners.to_frame(), seat_frame.to_frame(), {
-                CanFrame::from_payload(CanId::Standard(SuspdHeartbeat::ID), *hb.bytes())
-            }] {
+            let hb = heartbeat(&mut hb_e2e, SuspdState::Active, 0.0);
+            for f in [corners.to_frame(), seat_frame.to_frame(), hb] {
                 if port.send(&f).is_err() {
                     return;
                 }

@@ -14,9 +14,17 @@ use crate::vehicle::Vehicle;
 pub enum Pacing {
     /// Absolute deadlines at the control rate (the vehicle mode).
     FixedRate,
-    /// A cycle when the STATE set of a step is complete (lockstep bench runs).
+    /// A cycle when a set is complete; silent for `sensor_timeout_cycles` periods, a
+    /// failsafe cycle every period on suspd's own clock until sets come again.
     FrameTriggered,
+    /// Frame-triggered for a peer that waits for each command (the emulator's `--lockstep`):
+    /// the car stands still until suspd answers, so a stall of the peer is not a fault and
+    /// failsafe follows only after [`LOCKSTEP_SILENCE_MS`] of silence.
+    Lockstep,
 }
+
+/// Silence after which a lockstep suspd goes to failsafe, ms.
+pub const LOCKSTEP_SILENCE_MS: u64 = 1000;
 
 /// Which measurement frames the laws run from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -49,7 +57,7 @@ pub struct DaemonSection {
     pub controller: String,
     /// Control cycles per second.
     pub control_rate_hz: f64,
-    /// `fixed-rate` or `frame-triggered`.
+    /// `fixed-rate`, `frame-triggered` or `lockstep`.
     pub pacing: Pacing,
     /// `sensor` (the SENSOR group through the observer, the default: what a car has) or
     /// `state` (the STATE group, the car's true state: a lab oracle).

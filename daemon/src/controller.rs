@@ -403,6 +403,16 @@ impl ControllerCore {
         self.fresh
     }
 
+    /// Frame-triggered: the cycle about to run comes `periods` control periods after the
+    /// last, with no set between. The periods before it count as cycles without a set, so
+    /// its decision weighs the whole silence (a failsafe once it reaches the timeout).
+    pub fn note_silent_periods(&mut self, periods: u32) {
+        for _ in 1..periods {
+            self.fresh = false;
+            self.advance_state();
+        }
+    }
+
     /// A cycle missed its deadline.
     pub fn note_overrun(&mut self) {
         self.overruns += 1;

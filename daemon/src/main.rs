@@ -32,9 +32,14 @@ struct Cli {
     /// Control rate, Hz (overrides daemon.control_rate_hz).
     #[arg(long)]
     rate: Option<f64>,
-    /// Run a cycle when each set is complete instead of on a fixed rate (lockstep).
-    #[arg(long)]
+    /// Run a cycle when each set is complete instead of on a fixed rate; silence still
+    /// means failsafe after daemon.sensor_timeout_cycles periods.
+    #[arg(long, conflicts_with = "lockstep")]
     frame_triggered: bool,
+    /// Frame-triggered for a peer that waits for each command (`plant-emulator run
+    /// --lockstep`): failsafe only after 1 s of silence, since the car waits for suspd.
+    #[arg(long)]
+    lockstep: bool,
     /// Measurement frames the laws run from (overrides daemon.measurements, default
     /// `sensor`): `sensor` (ride heights, hub accelerometers, body IMU and seat sensors
     /// through the observer) or `state` (the car's full state, a lab oracle).
@@ -115,6 +120,9 @@ fn try_main() -> Result<()> {
     }
     if cli.frame_triggered {
         config.daemon.pacing = Pacing::FrameTriggered;
+    }
+    if cli.lockstep {
+        config.daemon.pacing = Pacing::Lockstep;
     }
     match cli.measurements.as_deref() {
         Some("sensor") => config.daemon.measurements = Measurements::Sensor,

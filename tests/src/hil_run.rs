@@ -234,7 +234,9 @@ pub fn run(
         .arg(spec.out.join("suspd.json"))
         .stdout(Stdio::piped())
         .stderr(log_file(&spec.out, "suspd.log")?);
-    if spec.lockstep || spec.frame_triggered {
+    if spec.lockstep {
+        suspd_cmd.arg("--lockstep");
+    } else if spec.frame_triggered {
         suspd_cmd.arg("--frame-triggered");
     }
     let sensor_path = spec.measurements == "sensor";

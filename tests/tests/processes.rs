@@ -600,13 +600,19 @@ fn with_suspd_over_udp(scenario: impl FnOnce(&mut UdpTransport)) {
 }
 
 fn with_law_over_udp(law: &str, scenario: impl FnOnce(&mut UdpTransport)) {
+    with_suspd_args_over_udp(law, &[], scenario)
+}
+
+/// suspd with more arguments on a fresh UDP pair, the test as the chassis; SIGTERM after.
+fn with_suspd_args_over_udp(law: &str, extra: &[&str], scenario: impl FnOnce(&mut UdpTransport)) {
     let _serial = serial();
     let (daemon_bus, peer_bus, _) = choose_bus(Some("udp")).unwrap();
     let canbus::BusSpec::Udp(peer) = peer_bus.parse().unwrap() else {
         panic!("{peer_bus} is not a UDP bus")
     };
     let mut chassis = UdpTransport::open(UdpConfig::new(peer.local, peer.peer)).unwrap();
-    let mut daemon = start_suspd(&daemon_bus, law);
+    let extra: Vec<String> = extra.iter().map(|a| a.to_string()).collect();
+    let mut daemon = sensor_faults::start_suspd_with(&daemon_bus, law, &extra, Stdio::null());
     scenario(&mut chassis);
     kill_term(&daemon);
     assert!(daemon.wait().unwrap().success());
@@ -625,6 +631,13 @@ fn injected_sensor_faults_are_counted_by_kind() {
 #[test]
 fn no_valid_sensor_set_for_three_cycles_means_failsafe() {
     with_suspd_over_udp(|chassis| sensor_faults::silence_means_failsafe(chassis));
+}
+
+#[test]
+fn frame_triggered_silence_means_failsafe_on_suspds_own_clock() {
+    with_suspd_args_over_udp("anfsmc", &["--frame-triggered"], |chassis| {
+        sensor_faults::frame_triggered_silence_means_failsafe_on_suspds_own_clock(chassis)
+    });
 }
 
 #[test]

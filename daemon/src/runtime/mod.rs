@@ -5,7 +5,8 @@
 //! timestamp (kernel SO_TIMESTAMPNS on SocketCAN, else the receive time; both
 //! CLOCK_REALTIME), to the control thread through a bounded crossbeam channel, and the
 //! control thread runs the [`ControllerCore`] on absolute deadlines. Frame-triggered, the
-//! control thread reads the bus itself and runs a cycle as each STATE set completes. Either
+//! control thread reads the bus itself and runs a cycle as each set completes, or a period
+//! after the last cycle when none has (so silence means failsafe in either pacing). Either
 //! way it writes the COMMAND frames. Telemetry goes to its own thread through a bounded
 //! channel that drops rather than blocks. SIGTERM/SIGINT stop after a final zero-force
 //! command; SIGHUP reloads the law gains; SIGUSR1 logs the statistics.
@@ -31,7 +32,7 @@ use suspension_dbc::e2e::E2eConfig;
 use suspension_dbc::FrameGroup;
 
 use crate::alloc_count;
-use crate::config::{Config, ConfigError, Measurements, Pacing, Settings};
+use crate::config::{Config, ConfigError, Measurements, Pacing, Settings, LOCKSTEP_SILENCE_MS};
 use crate::controller::{ControllerCore, CoreConfig, DaemonState, SpeedSource};
 use crate::frames::{FaultKind, Verdict};
 use crate::laws;
@@ -320,7 +321,7 @@ pub fn run(
     };
     let reader = BusReader::new(rx, telemetry_tx.clone(), read_group);
     let mut source = match config.daemon.pacing {
-        Pacing::FrameTriggered => Source::Direct(reader),
+        Pacing::FrameTriggered | Pacing::Lockstep => Source::Direct(reader),
         Pacing::FixedRate => {
             let (frame_tx, frames) = crossbeam_channel::bounded::<Stamped>(FRAME_QUEUE);
             let (stop, dropped, refused) = (
@@ -371,6 +372,13 @@ pub fn run(
     let mut schedule = Schedule::new(clock.now_ns(), period_ns, sensor_wait_ns);
     let mut last_state = core.state();
     let mut intake = Intake::new();
+    let mut last_cycle_ns = clock.now_ns();
+    // Frame-triggered: periods without a set before a cycle runs without one.
+    let silence_periods = match config.daemon.pacing {
+        Pacing::Lockstep => (LOCKSTEP_SILENCE_MS * 1_000_000 / period_ns).max(1) as u32,
+        _ => config.daemon.sensor_timeout_cycles,
+    };
+    let mut silent = false;
     let allocations_before = alloc_count::thread_allocations();
     while !signals.stop.load(Ordering::Relaxed) {
         let cycle_start = match &mut source {
@@ -383,22 +391,28 @@ pub fn run(
                 woke
             }
             Source::Direct(reader) => {
-                let Some(stamped) = reader.next(Duration::from_millis(100)) else {
-                    continue;
-                };
-                intake.take(stamped, &mut core, &clock);
-                while !core.has_fresh_set() {
-                    match reader.next(Duration::ZERO) {
-                        Some(stamped) => intake.take(stamped, &mut core, &clock),
-                        None => break,
+                // A cycle as each set completes; when none has for the silence allowed, a
+                // cycle without one (failsafe), then one a period on suspd's own clock.
+                let waited_periods = if silent { 1 } else { silence_periods };
+                let deadline =
+                    last_cycle_ns + u64::from(waited_periods) * period_ns + sensor_wait_ns;
+                let now = loop {
+                    let now = clock.now_ns();
+                    if core.has_fresh_set() || now >= deadline {
+                        break now;
                     }
+                    if let Some(stamped) = reader.next(Duration::from_nanos(deadline - now)) {
+                        intake.take(stamped, &mut core, &clock);
+                    }
+                };
+                silent = !core.has_fresh_set();
+                if silent {
+                    core.note_silent_periods(waited_periods);
                 }
-                if !core.has_fresh_set() {
-                    continue;
-                }
-                clock.now_ns()
+                now
             }
         };
+        last_cycle_ns = cycle_start;
         let (set_rx_stamp, set_mono_ns) = intake.newest_set;
         record(
             &mut stats.split.receive,

@@ -59,6 +59,8 @@ pub struct Heard {
     pub peak_force: f64,
     /// Every heartbeat: state, failsafe entries so far, the fault kinds seen in its period.
     pub beats: Vec<Beat>,
+    /// SUSP_CMD_CORNERS frames heard.
+    pub commands: usize,
 }
 
 /// One heartbeat.
@@ -70,6 +72,10 @@ pub struct Beat {
     pub failsafe_entries: i64,
     /// ACTIVE_FAULTS: bit n is FAULT_KIND n.
     pub faults: i64,
+    /// Corner commands heard before it.
+    pub after_commands: usize,
+    /// When it was heard.
+    pub at: Instant,
 }
 
 impl Beat {
@@ -104,6 +110,8 @@ impl Heard {
                         state,
                         failsafe_entries: hb.failsafe_entries_raw(),
                         faults: hb.active_faults_raw(),
+                        after_commands: self.commands,
+                        at: Instant::now(),
                     });
                 }
                 Ok(Message::SuspdFaultCounts(fc)) => {
@@ -117,6 +125,7 @@ impl Heard {
                     }
                 }
                 Ok(Message::SuspCmdCorners(c)) => {
+                    self.commands += 1;
                     for f in [
                         c.cmd_force_fl(),
                         c.cmd_force_fr(),
@@ -222,6 +231,8 @@ impl<'a> Chassis<'a> {
     /// Sends nothing for `span`; returns the heartbeat states heard meanwhile.
     pub fn fall_silent(&mut self, span: Duration) -> Vec<SuspdState> {
         self.heard.states.clear();
+        self.heard.beats.clear();
+        self.heard.commands = 0;
         self.heard.listen(self.bus, span);
         self.heard.states.clone()
     }
@@ -282,6 +293,54 @@ pub fn silence_means_failsafe(bus: &mut dyn Transport) {
         chassis.count(5) >= 3.0,
         "sensor timeouts counted: {}",
         chassis.count(5)
+    );
+}
+
+/// Frame-triggered (a cycle per set), the sets stop: suspd cycles on its own clock, a
+/// FAILSAFE heartbeat within the three cycles of the timeout and one status period (ten
+/// cycles) of the last set, and a command every period meanwhile.
+pub fn frame_triggered_silence_means_failsafe_on_suspds_own_clock(bus: &mut dyn Transport) {
+    let mut chassis = Chassis::until_active(bus);
+    let silent_from = Instant::now();
+    let span = Duration::from_millis(400);
+    chassis.fall_silent(span);
+    let heard = &chassis.heard;
+    let first_failsafe = heard
+        .beats
+        .iter()
+        .find(|b| b.state == SuspdState::Failsafe)
+        .unwrap_or_else(|| {
+            panic!(
+                "no FAILSAFE heartbeat in {span:?} of silence: {:?}",
+                heard.states
+            )
+        });
+    let after = first_failsafe.at - silent_from;
+    eprintln!(
+        "silence: FAILSAFE after {} commands and {after:?}; {} commands in {span:?}",
+        first_failsafe.after_commands, heard.commands
+    );
+    // A command already on its way when the sets stopped is one more.
+    assert!(
+        first_failsafe.after_commands <= 3 + 10 + 1,
+        "FAILSAFE only after {} cycles of silence",
+        first_failsafe.after_commands
+    );
+    assert!(
+        after < Duration::from_millis(100),
+        "FAILSAFE after {after:?}"
+    );
+    // 200 periods at 500 Hz; half of them leaves room for a loaded machine.
+    assert!(
+        heard.commands >= 100,
+        "{} commands in {span:?} of silence: suspd stopped cycling",
+        heard.commands
+    );
+    assert_eq!(
+        heard.states.last(),
+        Some(&SuspdState::Failsafe),
+        "{:?}",
+        heard.states
     );
 }
 

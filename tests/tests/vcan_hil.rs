@@ -246,12 +246,11 @@ fn aliased_frames_on_vcan0_never_displace_genuine_ones() {
 #[ignore = "needs a real vcan0: run through tests/vcan-harness (tests/run-all does)"]
 fn error_frames_written_on_vcan0_are_counted_by_class_and_bus_off_means_failsafe() {
     // The chassis socket writes CAN_ERR_FLAG frames, as a controller driver reports faults.
-    // Frame-triggered: the recovery run is counted in sets, so a VM starved by its host (sets
-    // late by more than a period) cannot hold suspd in failsafe past the test's window; the
-    // timer-paced recovery is the UDP variant's and the failsafe tests'.
-    let frame_triggered = ["--frame-triggered".to_string()];
-    let daemon =
-        sensor_faults::start_suspd_with("vcan0", "anfsmc", &frame_triggered, Stdio::null());
+    // Lockstep pacing: a cycle per set and 1 s of silence before failsafe, so a VM starved by
+    // its host (sets late by several periods) cannot hold suspd in failsafe past the test's
+    // window; the timer-paced recovery is the UDP variant's and the failsafe tests'.
+    let lockstep = ["--lockstep".to_string()];
+    let daemon = sensor_faults::start_suspd_with("vcan0", "anfsmc", &lockstep, Stdio::null());
     with_daemon_on_vcan0(daemon, |chassis| {
         foreign_frames::error_frames_are_counted_by_class_and_bus_off_means_failsafe(chassis)
     });

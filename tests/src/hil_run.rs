@@ -345,22 +345,23 @@ pub fn run(
     }
     let suspd_summary: suspd::runtime::Summary = read(&spec.out, "suspd.json")?;
     let emulator_summary: plant_emulator::runtime::RunSummary = read(&spec.out, "emulator.json")?;
-    let estimation = match (sensor_path, &suspd_summary.estimate_log) {
-        (true, Some(log)) => {
-            let dt = 1.0 / spec.rate_hz.unwrap_or(DEFAULT_RATE_HZ);
-            Some(crate::estimation::estimate(
-                &spec.out.join(ESTIMATE_LOG),
-                &spec.out.join("states.csv"),
-                crate::estimation::RunOf {
-                    road: &spec.road,
-                    speed: spec.speed,
-                    seed: spec.seed,
-                    duration: emulator_summary.cycles as f64 * dt,
-                    dt,
-                },
-                log.dropped,
-            )?)
-        }
+    let dt = 1.0 / spec.rate_hz.unwrap_or(DEFAULT_RATE_HZ);
+    let driven_s = emulator_summary.cycles as f64 * dt;
+    // A drive no longer than the filter's start-up has nothing to score.
+    let scored = driven_s > crate::estimation::SCORED_FROM_S;
+    let estimation = match (sensor_path && scored, &suspd_summary.estimate_log) {
+        (true, Some(log)) => Some(crate::estimation::estimate(
+            &spec.out.join(ESTIMATE_LOG),
+            &spec.out.join("states.csv"),
+            crate::estimation::RunOf {
+                road: &spec.road,
+                speed: spec.speed,
+                seed: spec.seed,
+                duration: driven_s,
+                dt,
+            },
+            log.dropped,
+        )?),
         _ => None,
     };
     let mut report = Report::of(

@@ -72,6 +72,16 @@ fn serial() -> std::sync::MutexGuard<'static, ()> {
 }
 
 #[test]
+fn a_sensor_path_drive_no_longer_than_the_filters_start_up_completes_unscored() {
+    let _serial = serial();
+    let spec = spec("run-short", true, Some(1.0));
+    let report = run(&spec, choose_bus(Some("udp")).unwrap(), |_| {}).unwrap();
+    assert!(report.estimation.is_none());
+    assert!(spec.out.join("estimates.csv").exists());
+    assert!(spec.out.join("report.json").exists());
+}
+
+#[test]
 fn lockstep_between_processes_matches_the_in_process_loop_byte_for_byte() {
     let _serial = serial();
     let mut spec = spec("run-lockstep", true, None);

@@ -534,6 +534,12 @@ fn hil_run(args: &RunArgs) -> Result<()> {
             before.armed_after_s, before.overruns, before.failsafe_entries
         );
     }
+    if spec.measurements == "sensor" && report.estimation.is_none() {
+        println!(
+            "observer error: not scored, the drive is no longer than the filter's {} s start-up",
+            hil::estimation::SCORED_FROM_S
+        );
+    }
     if let Some(e) = &report.estimation {
         let share = |name: &str| {
             e.states
@@ -561,7 +567,7 @@ fn hil_run(args: &RunArgs) -> Result<()> {
     println!(
         "wrote {}/report.json, can.log, states.csv{}, seat/heave/pitch/roll.svg",
         args.out.display(),
-        if report.estimation.is_some() {
+        if spec.measurements == "sensor" {
             ", estimates.csv"
         } else {
             ""

@@ -95,10 +95,17 @@ pub trait Transport: Send {
     /// anything held before them: on UDP in as few packets as they fit, so the peer wakes
     /// once for them; elsewhere one write a frame.
     fn send_together(&mut self, frames: &[CanFrame]) -> Result<(), BusError> {
-        for f in frames {
-            self.send(f)?;
+        self.send_together_counted(frames).map_err(|(_, e)| e)
+    }
+
+    /// [`Self::send_together`], saying on failure how many of `frames` (the first ones)
+    /// reached the bus before it: a sender whose frames carry counters advances them only
+    /// for those. A transport that holds frames overrides it.
+    fn send_together_counted(&mut self, frames: &[CanFrame]) -> Result<(), (usize, BusError)> {
+        for (i, f) in frames.iter().enumerate() {
+            self.send(f).map_err(|e| (i, e))?;
         }
-        self.flush()
+        self.flush().map_err(|e| (frames.len(), e))
     }
 
     /// Waits up to `timeout` for the next frame or fault.

@@ -274,15 +274,20 @@ impl Transport for UdpTransport {
         self.send_packet()
     }
 
-    fn send_together(&mut self, frames: &[CanFrame]) -> Result<(), BusError> {
+    fn send_together_counted(&mut self, frames: &[CanFrame]) -> Result<(), (usize, BusError)> {
+        // Frames of `frames` in packets already out, and in the packet being filled.
+        let (mut out, mut held) = (0, 0);
         for f in frames {
             if self.tx_packet.len() + MAX_CLASSIC_FRAME > MAX_PACKET {
-                self.send_packet()?;
+                self.send_packet().map_err(|e| (out, e))?;
+                out += held;
+                held = 0;
             }
             cannelloni::push_frame(&mut self.tx_packet, &WireFrame::Classic(*f));
             self.tx_count += 1;
+            held += 1;
         }
-        self.send_packet()
+        self.send_packet().map_err(|e| (out, e))
     }
 
     fn recv_timeout(&mut self, timeout: Duration) -> Result<Option<Received>, BusError> {

@@ -147,6 +147,8 @@ pub struct ControllerCore {
     good_run: u32,
     faults: FaultCounters,
     faults_since_heartbeat: u16,
+    /// What the last heartbeat reported, for when it was not sent.
+    faults_in_last_heartbeat: u16,
     overruns: u64,
     failsafe_entries: u64,
     cycle: u64,
@@ -183,6 +185,7 @@ impl ControllerCore {
             good_run: 0,
             faults: FaultCounters::default(),
             faults_since_heartbeat: 0,
+            faults_in_last_heartbeat: 0,
             overruns: 0,
             failsafe_entries: 0,
             cycle: 0,
@@ -560,6 +563,25 @@ impl ControllerCore {
         }
     }
 
+    /// The last `unsent` of this cycle's command frames (corners, seat) never reached the
+    /// bus: their E2E counters are taken back, so the actuators see no counter jump.
+    pub fn commands_not_sent(&mut self, unsent: usize) {
+        self.encoder.unsend(unsent);
+    }
+
+    /// The last `unsent` status frames (heartbeat, fault counts) never reached the bus:
+    /// their counters are taken back, and what they carried goes in the next ones.
+    pub fn status_not_sent(&mut self, unsent: usize) {
+        if unsent >= 1 {
+            self.fault_e2e.unsend();
+            self.fault_rotation = self.fault_rotation.saturating_sub(1);
+        }
+        if unsent >= 2 {
+            self.heartbeat_e2e.unsend();
+            self.faults_since_heartbeat |= self.faults_in_last_heartbeat;
+        }
+    }
+
     /// The heartbeat and the next fault-counter frame.
     pub fn status_frames(&mut self) -> [CanFrame; 2] {
         let mut hb = SuspdHeartbeat::new();
@@ -570,7 +592,7 @@ impl ControllerCore {
         hb.set_failsafe_entries_saturating(self.failsafe_entries as f64);
         self.heartbeat_e2e
             .protect(SuspdHeartbeat::SPEC, hb.bytes_mut());
-        self.faults_since_heartbeat = 0;
+        self.faults_in_last_heartbeat = std::mem::take(&mut self.faults_since_heartbeat);
         let kind = FaultKind::ALL[self.fault_rotation % FaultKind::ALL.len()];
         self.fault_rotation += 1;
         let mut fc = SuspdFaultCounts::new();

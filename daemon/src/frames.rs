@@ -277,6 +277,17 @@ impl CommandEncoder {
         Self::default()
     }
 
+    /// The last `unsent` frames of the last command (corners, seat) never reached the bus:
+    /// their counters are taken back.
+    pub fn unsend(&mut self, unsent: usize) {
+        if unsent >= 1 {
+            self.seat.unsend();
+        }
+        if unsent >= 2 {
+            self.corners.unsend();
+        }
+    }
+
     /// The corner and seat frames of a command; values beyond the signal ranges saturate.
     pub fn encode(&mut self, command: &Command) -> [CanFrame; 2] {
         let mut corners = SuspCmdCorners::new();

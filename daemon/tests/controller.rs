@@ -415,3 +415,67 @@ fn error_frames_are_counted_by_class_and_bus_off_means_failsafe() {
     );
     assert_eq!(core.failsafe_entries(), 1);
 }
+
+/// The E2E counter a frame carries (the high nibble of byte 6 in our layout).
+fn counter_of(frame: &CanFrame) -> u8 {
+    frame.data()[6] >> 4
+}
+
+#[test]
+fn frames_that_never_reached_the_bus_take_their_counters_back() {
+    let config = CoreConfig {
+        status_period_cycles: 1,
+        ..CoreConfig::default()
+    };
+    let mut core = core(config);
+    let first = core.cycle(DT);
+    let status = first.status_frames.unwrap();
+    // The next cycle's frames all fail to go out: the bus takes none of them.
+    let lost = core.cycle(DT);
+    core.commands_not_sent(lost.command_frames.len());
+    core.status_not_sent(lost.status_frames.unwrap().len());
+    let next = core.cycle(DT);
+    for (sent, again) in first.command_frames.iter().zip(&next.command_frames) {
+        assert_eq!(counter_of(again), (counter_of(sent) + 1) % 15, "{again:?}");
+    }
+    let next_status = next.status_frames.unwrap();
+    for (sent, again) in status.iter().zip(&next_status) {
+        assert_eq!(counter_of(again), (counter_of(sent) + 1) % 15, "{again:?}");
+    }
+    // The fault-counter frame that was not sent goes out next: the rotation is not skipped.
+    let kind = |f: &CanFrame| match Message::from_frame(f).unwrap() {
+        Message::SuspdFaultCounts(fc) => fc.fault_kind_raw(),
+        other => panic!("{other:?}"),
+    };
+    assert_eq!(kind(&next_status[1]), kind(&status[1]) + 1);
+    // Only the seat frame failed: the corner frame keeps its counter.
+    let partly = core.cycle(DT);
+    core.commands_not_sent(1);
+    let after = core.cycle(DT);
+    assert_eq!(
+        counter_of(&after.command_frames[0]),
+        (counter_of(&partly.command_frames[0]) + 1) % 15
+    );
+    assert_eq!(
+        counter_of(&after.command_frames[1]),
+        counter_of(&partly.command_frames[1])
+    );
+}
+
+#[test]
+fn silent_periods_before_a_cycle_count_towards_the_sensor_timeout() {
+    let config = CoreConfig {
+        sensor_timeout_cycles: 3,
+        ..CoreConfig::default()
+    };
+    let mut core = core(config);
+    let mut chassis = Chassis::new();
+    feed(&mut core, &chassis.set(0.05));
+    assert_eq!(core.cycle(DT).state, DaemonState::Active);
+    // Frame-triggered: no set for three periods, then the cycle that sees it.
+    core.note_silent_periods(3);
+    let out = core.cycle(DT);
+    assert_eq!(out.state, DaemonState::Failsafe);
+    assert_eq!(out.command, suspd::Command::ZERO_FORCE);
+    assert_eq!(core.faults().get(FaultKind::SensorTimeout), 3);
+}

@@ -55,6 +55,12 @@ impl E2eSender {
         counter
     }
 
+    /// Takes the last counter value back: its frame never reached the bus, so the next
+    /// frame carries it and the receiver sees no gap.
+    pub fn unsend(&mut self) {
+        self.next = (self.next + COUNTER_MODULUS - 1) % COUNTER_MODULUS;
+    }
+
     /// The counter the next frame will carry.
     pub const fn next_counter(&self) -> u8 {
         self.next

@@ -14,6 +14,7 @@
 pub mod clock;
 pub mod estimate_writer;
 pub mod memory;
+pub mod outage;
 pub mod phase;
 pub mod realtime;
 mod receive;
@@ -39,6 +40,7 @@ use crate::laws;
 use crate::observer::innovation::Change;
 use crate::observer::model::sensor;
 use estimate_writer::{EstimateLogSummary, EstimateWriter};
+use outage::{Direction, Outage, OutageEvent};
 use receive::{receive_loop, BusReader, Stamped};
 use schedule::{Clock, Monotonic, Schedule};
 use stats::{
@@ -122,6 +124,8 @@ pub struct Summary {
     pub faults: std::collections::BTreeMap<String, u64>,
     /// Frames the receive thread dropped because the control thread lagged.
     pub rx_dropped: u64,
+    /// Spells when the bus refused COMMAND or status frames (a link down, say).
+    pub send_outages: u64,
     /// Real-time options that could not be applied.
     pub realtime_warnings: Vec<String>,
     /// The real-time settings the control thread asked for.
@@ -170,7 +174,8 @@ pub struct RealtimeReport {
 pub(crate) enum Telemetry {
     State(DaemonState, u64),
     Overrun(u64),
-    BusError(String),
+    /// The bus stopped or started again taking or giving frames.
+    Outage(OutageEvent),
     /// SENSOR-group frames are on the bus; this daemon reads the STATE group.
     UnreadGroupSeen(u16, FrameGroup),
     /// A real-time option a thread could not apply.
@@ -224,7 +229,21 @@ fn telemetry_loop(events: Receiver<Telemetry>) {
             Telemetry::Overrun(total) => {
                 tracing::warn!(total, "control cycle overran its deadline")
             }
-            Telemetry::BusError(e) => tracing::error!(error = %e, "bus receive"),
+            Telemetry::Outage(OutageEvent::Started { direction, error }) => tracing::error!(
+                %error,
+                "{} failing: an outage (logged again when it ends)",
+                direction.as_str()
+            ),
+            Telemetry::Outage(OutageEvent::Ended {
+                direction,
+                lasted_ms,
+                failures,
+            }) => tracing::warn!(
+                lasted_ms,
+                failures,
+                "{} working again after the outage",
+                direction.as_str()
+            ),
             Telemetry::Realtime(warning) => tracing::warn!("{warning}"),
             Telemetry::SensorTest(Change::Flagged(i)) => tracing::warn!(
                 sensor = sensor::NAMES[i],
@@ -379,6 +398,7 @@ pub fn run(
         _ => config.daemon.sensor_timeout_cycles,
     };
     let mut silent = false;
+    let mut send_outage = Outage::new(Direction::Send);
     let allocations_before = alloc_count::thread_allocations();
     while !signals.stop.load(Ordering::Relaxed) {
         let cycle_start = match &mut source {
@@ -425,7 +445,7 @@ pub fn run(
         let out = core.emit(decision);
         let sending = clock.now_ns();
         record(&mut stats.split.encode, sending.saturating_sub(encoded));
-        let mut result = tx.send_together(&out.command_frames);
+        let commands_sent = tx.send_together_counted(&out.command_frames);
         // The commands are out: the figures stop here, before the status frames.
         let sent = clock.now_ns();
         if out.fresh {
@@ -436,11 +456,27 @@ pub fn run(
         }
         record(&mut stats.split.send, sent.saturating_sub(sending));
         record(&mut stats.compute, sent.saturating_sub(cycle_start));
-        if let (Ok(()), Some(status)) = (&result, out.status_frames) {
-            result = tx.send_together(&status);
-        }
-        if let Err(e) = result {
-            let _ = telemetry_tx.try_send(Telemetry::BusError(e.to_string()));
+        // A frame that did not go out takes its E2E counter back.
+        let failure = match (commands_sent, out.status_frames) {
+            (Ok(()), Some(status)) => tx.send_together_counted(&status).err().map(|(n, e)| {
+                core.status_not_sent(status.len() - n);
+                e
+            }),
+            (Ok(()), None) => None,
+            (Err((n, e)), status) => {
+                core.commands_not_sent(out.command_frames.len() - n);
+                if let Some(status) = status {
+                    core.status_not_sent(status.len());
+                }
+                Some(e)
+            }
+        };
+        let outage_event = match failure {
+            Some(e) => send_outage.failed(sent, &e),
+            None => send_outage.worked(sent),
+        };
+        if let Some(event) = outage_event {
+            let _ = telemetry_tx.try_send(Telemetry::Outage(event));
         }
         if let Some(source) = core.take_speed_change() {
             let _ = telemetry_tx.try_send(Telemetry::Speed(source));
@@ -537,6 +573,7 @@ pub fn run(
         failsafe_entries: core.failsafe_entries(),
         faults,
         rx_dropped: dropped.load(Ordering::Relaxed),
+        send_outages: send_outage.count(),
         realtime_warnings: warnings,
         realtime: RealtimeReport {
             fifo_priority: applied.fifo_priority,

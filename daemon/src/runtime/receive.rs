@@ -11,6 +11,7 @@ use canbus::{BusEvent, Transport};
 use crossbeam_channel::{Sender, TrySendError};
 use suspension_dbc::{FrameGroup, Message};
 
+use super::outage::{Direction, Outage};
 use super::{clock, Telemetry};
 
 /// A frame or error frame with its receive times.
@@ -28,7 +29,7 @@ pub(crate) struct Stamped {
 pub(crate) struct BusReader {
     rx: Box<dyn Transport>,
     telemetry: Sender<Telemetry>,
-    last_error: String,
+    outage: Outage,
     unread_group: FrameGroup,
     unread_group_seen: bool,
 }
@@ -43,7 +44,7 @@ impl BusReader {
         Self {
             rx,
             telemetry,
-            last_error: String::new(),
+            outage: Outage::new(Direction::Receive),
             unread_group: if read == FrameGroup::Sensor {
                 FrameGroup::State
             } else {
@@ -53,10 +54,21 @@ impl BusReader {
         }
     }
 
-    /// The next frame or error frame within `timeout`. A receive error is reported (once
-    /// while it repeats) and followed by a 10 ms pause, so a failed bus does not spin.
+    /// The next frame or error frame within `timeout`. Receive errors are an outage, told
+    /// when it starts and when it ends; each is followed by a 10 ms pause, so a failed bus
+    /// does not spin.
     pub(crate) fn next(&mut self, timeout: Duration) -> Option<Stamped> {
-        match self.rx.recv_timeout(timeout) {
+        let received = self.rx.recv_timeout(timeout);
+        // A timeout ends nothing: a link that went down reports it once, then is silent.
+        let event = match &received {
+            Ok(Some(_)) => self.outage.worked(clock::monotonic_ns()),
+            Ok(None) => None,
+            Err(e) => self.outage.failed(clock::monotonic_ns(), e),
+        };
+        if let Some(event) = event {
+            let _ = self.telemetry.try_send(Telemetry::Outage(event));
+        }
+        match received {
             Ok(Some(r)) => {
                 let stamp = r.kernel_timestamp.unwrap_or_else(SystemTime::now);
                 let mono_ns = clock::monotonic_ns();
@@ -78,12 +90,7 @@ impl BusReader {
                 })
             }
             Ok(None) => None,
-            Err(e) => {
-                let text = e.to_string();
-                if text != self.last_error {
-                    let _ = self.telemetry.try_send(Telemetry::BusError(text.clone()));
-                    self.last_error = text;
-                }
+            Err(_) => {
                 std::thread::sleep(Duration::from_millis(10));
                 None
             }

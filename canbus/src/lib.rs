@@ -39,7 +39,7 @@ pub use frame::{
     EFF_FLAG, ERR_FLAG, RTR_FLAG,
 };
 pub use inproc::{InProcessBus, InProcessPort};
-pub use open::{open, BusSpec};
+pub use open::{link_is_up, open, open_up, BusSpec};
 #[cfg(target_os = "linux")]
 pub use socketcan::SocketCanTransport;
 pub use transport::{BusError, Transport, TransportStats};

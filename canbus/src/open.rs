@@ -71,6 +71,29 @@ pub fn open(spec: &BusSpec) -> Result<Box<dyn Transport>, BusError> {
     }
 }
 
+/// Opens the bus a specification names, refusing a SocketCAN interface that is down (a
+/// socket on it opens, but every write fails until it is up).
+pub fn open_up(spec: &BusSpec) -> Result<Box<dyn Transport>, BusError> {
+    let bus = open(spec)?;
+    if let BusSpec::SocketCan(iface) = spec {
+        if link_is_up(iface) == Some(false) {
+            return Err(BusError::LinkDown {
+                iface: iface.clone(),
+            });
+        }
+    }
+    Ok(bus)
+}
+
+/// Whether a network interface is administratively up (IFF_UP in
+/// `/sys/class/net/IFACE/flags`); `None` when that cannot be read.
+pub fn link_is_up(iface: &str) -> Option<bool> {
+    const IFF_UP: u32 = 0x1;
+    let text = std::fs::read_to_string(format!("/sys/class/net/{iface}/flags")).ok()?;
+    let flags = u32::from_str_radix(text.trim().trim_start_matches("0x"), 16).ok()?;
+    Some(flags & IFF_UP != 0)
+}
+
 #[cfg(target_os = "linux")]
 fn open_socketcan(iface: &str) -> Result<Box<dyn Transport>, BusError> {
     Ok(Box::new(crate::socketcan::SocketCanTransport::open(iface)?))

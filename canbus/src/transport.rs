@@ -16,7 +16,7 @@ pub enum BusError {
         iface: String,
     },
     /// The link is down; writes fail until it is up again.
-    #[error("{iface} is down")]
+    #[error("{iface} is down (ip link set up {iface})")]
     LinkDown {
         /// Interface name.
         iface: String,

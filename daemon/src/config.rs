@@ -76,6 +76,9 @@ pub struct DaemonSection {
     pub e2e_max_delta: u8,
     /// Consecutive frames to accept a sender again after a counter fault.
     pub e2e_resync_frames: u8,
+    /// A CAN interface missing or down at start: wait for it, saying so once (true), or
+    /// exit with one line (false).
+    pub wait_for_bus: bool,
 }
 
 impl Default for DaemonSection {
@@ -92,6 +95,7 @@ impl Default for DaemonSection {
             status_period_ms: 20.0,
             e2e_max_delta: 2,
             e2e_resync_frames: 3,
+            wait_for_bus: false,
         }
     }
 }

@@ -7,7 +7,7 @@ use anyhow::{Context, Result};
 use clap::Parser;
 use suspd::alloc_count::CountingAllocator;
 use suspd::config::{Config, LogFormat, Measurements, Pacing, Settings};
-use suspd::runtime::{run, Signals};
+use suspd::runtime::{run, RuntimeError, Signals};
 
 // Counts each thread's allocations, so the run reports the control thread's.
 #[global_allocator]
@@ -159,7 +159,13 @@ fn try_main() -> Result<()> {
     init_logging(&settings)?;
     let signals = Signals::register().context("cannot register signal handlers")?;
     // The bench and service managers wait for this line on stdout.
-    let summary = run(settings, cli.config.clone(), signals, || println!("ready"))?;
+    let summary = match run(settings, cli.config.clone(), signals, || println!("ready")) {
+        Err(RuntimeError::StoppedWaitingForBus) => {
+            tracing::info!("stopped while waiting for the bus");
+            return Ok(());
+        }
+        other => other?,
+    };
     if let Some(path) = &cli.stats {
         let json = serde_json::to_string_pretty(&summary)?;
         std::fs::write(path, json + "\n")

@@ -7,6 +7,7 @@
 
 use std::path::{Path, PathBuf};
 use std::process::Stdio;
+use std::time::Duration;
 
 use canbus::SocketCanTransport;
 use hil::child::Reaped;
@@ -194,6 +195,134 @@ fn with_daemon_on_vcan0(mut daemon: Reaped, scenario: impl FnOnce(&mut SocketCan
     scenario(&mut chassis);
     kill_term(&daemon);
     assert!(daemon.wait().unwrap().success());
+}
+
+fn set_vcan0(up: bool) {
+    let state = if up { "up" } else { "down" };
+    let status = std::process::Command::new("ip")
+        .args(["link", "set", "vcan0", state])
+        .status()
+        .expect("ip (iproute2 or busybox)");
+    assert!(status.success(), "ip link set vcan0 {state}");
+}
+
+#[test]
+#[ignore = "needs a real vcan0: run through tests/vcan-harness (tests/run-all does)"]
+fn vcan0_down_for_a_second_is_one_outage_in_the_log_and_no_counter_jump_when_it_returns() {
+    let log = Path::new(env!("CARGO_TARGET_TMPDIR")).join("vcan-link-down-suspd.log");
+    let rate = ["--rate".to_string(), VM_REAL_TIME_RATE_HZ.to_string()];
+    let daemon = sensor_faults::start_suspd_with(
+        "vcan0",
+        "anfsmc",
+        &rate,
+        Stdio::from(std::fs::File::create(&log).unwrap()),
+    );
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        with_daemon_on_vcan0(daemon, |chassis| {
+            sensor_faults::link_down_and_up(chassis, &mut set_vcan0, Duration::from_secs(1));
+        })
+    }));
+    // Up again whatever happened, for the tests after this one.
+    restore_vcan0();
+    result.unwrap();
+    let text = std::fs::read_to_string(&log).unwrap();
+    let lines = |what: &str| text.lines().filter(|l| l.contains(what)).count();
+    eprintln!("{text}");
+    assert_eq!(lines("bus send failing"), 1, "{text}");
+    assert_eq!(lines("bus send working again"), 1, "{text}");
+    assert!(lines("ERROR") <= 2, "errors: one per way at most\n{text}");
+}
+
+fn ip(args: &[&str]) {
+    let status = std::process::Command::new("ip")
+        .args(args)
+        .status()
+        .expect("ip (iproute2 or busybox)");
+    assert!(status.success(), "ip {}", args.join(" "));
+}
+
+/// vcan0 there and up, whatever a test left.
+fn restore_vcan0() {
+    if !Path::new("/sys/class/net/vcan0").exists() {
+        ip(&["link", "add", "dev", "vcan0", "type", "vcan"]);
+    }
+    set_vcan0(true);
+}
+
+#[test]
+#[ignore = "needs a real vcan0: run through tests/vcan-harness (tests/run-all does)"]
+fn suspd_on_a_down_vcan0_exits_with_one_line_and_with_wait_for_bus_waits_for_it() {
+    let result = std::panic::catch_unwind(|| {
+        let suspd = sibling_binaries().unwrap().join("suspd");
+        set_vcan0(false);
+        let refused = std::process::Command::new(&suspd)
+            .args(["--bus", "vcan0", "--measurements", "state"])
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&refused.stderr);
+        assert_eq!(refused.status.code(), Some(1), "{stderr}");
+        assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+        assert!(stderr.contains("vcan0 is down"), "{stderr}");
+        assert!(!String::from_utf8_lossy(&refused.stdout).contains("ready"));
+
+        // Missing, then there but down, then up: suspd waits, says so once, then runs.
+        ip(&["link", "del", "vcan0"]);
+        let dir = Path::new(env!("CARGO_TARGET_TMPDIR"));
+        let config = dir.join("wait-for-bus.toml");
+        std::fs::write(&config, "[daemon]\nwait_for_bus = true\n").unwrap();
+        let log = dir.join("wait-for-bus-suspd.log");
+        let mut daemon = Reaped::new(
+            std::process::Command::new(&suspd)
+                .args(["--bus", "vcan0", "--measurements", "state", "--config"])
+                .arg(&config)
+                .stdout(Stdio::piped())
+                .stderr(std::fs::File::create(&log).unwrap())
+                .spawn()
+                .unwrap(),
+        );
+        let stdout = daemon.stdout.take().unwrap();
+        let (ready_tx, ready_rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let mut line = String::new();
+            let _ = std::io::BufRead::read_line(&mut std::io::BufReader::new(stdout), &mut line);
+            let _ = ready_tx.send(line);
+        });
+        let not_yet = Duration::from_millis(700);
+        assert!(
+            ready_rx.recv_timeout(not_yet).is_err(),
+            "ready without vcan0"
+        );
+        ip(&["link", "add", "dev", "vcan0", "type", "vcan"]);
+        assert!(
+            ready_rx.recv_timeout(not_yet).is_err(),
+            "ready on a down vcan0"
+        );
+        assert!(
+            daemon.try_wait().unwrap().is_none(),
+            "suspd gave up waiting"
+        );
+        set_vcan0(true);
+        let ready = ready_rx.recv_timeout(Duration::from_secs(10)).unwrap();
+        assert_eq!(ready.trim(), "ready");
+        // It runs on the new interface: its heartbeat is on the bus.
+        let mut chassis = SocketCanTransport::open("vcan0").unwrap();
+        let mut heard = sensor_faults::Heard::default();
+        heard.listen(&mut chassis, Duration::from_millis(500));
+        assert!(
+            !heard.states.is_empty(),
+            "no heartbeat on the recreated vcan0"
+        );
+        kill_term(&daemon);
+        assert!(daemon.wait().unwrap().success());
+        let text = std::fs::read_to_string(&log).unwrap();
+        let waits = text
+            .lines()
+            .filter(|l| l.contains("waiting for the bus"))
+            .count();
+        assert_eq!(waits, 1, "{text}");
+    });
+    restore_vcan0();
+    result.unwrap();
 }
 
 #[test]

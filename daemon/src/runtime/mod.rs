@@ -66,6 +66,9 @@ pub enum RuntimeError {
     /// A thread could not start.
     #[error("cannot start the {0} thread: {1}")]
     Thread(&'static str, std::io::Error),
+    /// Stopped by a signal while waiting for the bus (`daemon.wait_for_bus`).
+    #[error("stopped while waiting for the bus")]
+    StoppedWaitingForBus,
     /// The estimate log could not be created.
     #[error("--estimate-log {0}: {1}")]
     EstimateLog(PathBuf, std::io::Error),
@@ -313,7 +316,7 @@ pub fn run(
     let rate = config.daemon.control_rate_hz;
     let dt = 1.0 / rate;
     let spec: &BusSpec = &settings.bus;
-    let rx = canbus::open(spec)?;
+    let rx = open_bus(spec, config.daemon.wait_for_bus, &signals)?;
     let mut tx = rx.try_clone()?;
     let law = laws::build(law_name, &config.laws, &config.vehicle, dt)?;
     let mut core = ControllerCore::new(law, core_config(config));
@@ -583,6 +586,44 @@ pub fn run(
         peak_rss_bytes: memory::peak_rss_bytes(),
         estimate_log,
     })
+}
+
+/// How often a missing or down interface is looked at again.
+const BUS_WAIT_POLL: Duration = Duration::from_millis(100);
+
+/// The bus, up. An interface missing or down is an error, or with `wait` a wait (said once,
+/// and again when it ends) until it is there and up, or a stop signal.
+fn open_bus(
+    spec: &BusSpec,
+    wait: bool,
+    signals: &Signals,
+) -> Result<Box<dyn canbus::Transport>, RuntimeError> {
+    let mut waiting_since: Option<std::time::Instant> = None;
+    loop {
+        match canbus::open_up(spec) {
+            Ok(bus) => {
+                if let Some(since) = waiting_since {
+                    tracing::info!(
+                        bus = %spec,
+                        waited_s = since.elapsed().as_secs_f64(),
+                        "the bus is there and up"
+                    );
+                }
+                return Ok(bus);
+            }
+            Err(e @ (BusError::NoSuchInterface { .. } | BusError::LinkDown { .. })) if wait => {
+                if waiting_since.is_none() {
+                    tracing::warn!(error = %e, "waiting for the bus (daemon.wait_for_bus)");
+                    waiting_since = Some(std::time::Instant::now());
+                }
+                if signals.stop.load(Ordering::Relaxed) {
+                    return Err(RuntimeError::StoppedWaitingForBus);
+                }
+                std::thread::sleep(BUS_WAIT_POLL);
+            }
+            Err(e) => return Err(e.into()),
+        }
+    }
 }
 
 fn reload(path: &Option<PathBuf>, law: laws::LawName, dt: f64, core: &mut ControllerCore) {

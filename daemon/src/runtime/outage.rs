@@ -119,7 +119,7 @@ mod tests {
             started,
             Some(OutageEvent::Started {
                 direction: Direction::Send,
-                error: "vcan0 is down".into()
+                error: "vcan0 is down (ip link set up vcan0)".into()
             })
         );
         for cycle in 1..500u64 {

@@ -61,6 +61,10 @@ pub struct Heard {
     pub beats: Vec<Beat>,
     /// SUSP_CMD_CORNERS frames heard.
     pub commands: usize,
+    /// The E2E counter of the last corner command heard.
+    pub last_command_counter: Option<u8>,
+    /// Each corner command's counter step from the one heard before it (1 without a gap).
+    pub command_counter_steps: Vec<u8>,
 }
 
 /// One heartbeat.
@@ -126,6 +130,11 @@ impl Heard {
                 }
                 Ok(Message::SuspCmdCorners(c)) => {
                     self.commands += 1;
+                    let counter = f.data()[6] >> 4;
+                    if let Some(last) = self.last_command_counter {
+                        self.command_counter_steps.push((counter + 15 - last) % 15);
+                    }
+                    self.last_command_counter = Some(counter);
                     for f in [
                         c.cmd_force_fl(),
                         c.cmd_force_fr(),
@@ -342,6 +351,39 @@ pub fn frame_triggered_silence_means_failsafe_on_suspds_own_clock(bus: &mut dyn 
         "{:?}",
         heard.states
     );
+}
+
+/// The link goes down for `span` (`set_link(false)`) and comes back (`set_link(true)`), the
+/// chassis silent meanwhile: suspd is ACTIVE again after its recovery run, and every corner
+/// command heard carries the counter after the one before it (none was counted for a frame
+/// the bus refused). Returns the heartbeat states heard after the link came back.
+pub fn link_down_and_up(
+    bus: &mut dyn Transport,
+    set_link: &mut dyn FnMut(bool),
+    span: Duration,
+) -> Vec<SuspdState> {
+    let mut chassis = Chassis::until_active(bus);
+    chassis.fall_silent(Duration::from_millis(50));
+    set_link(false);
+    std::thread::sleep(span);
+    set_link(true);
+    // The socket reports the link's going down once, on its next read.
+    let _ = chassis.bus.recv_timeout(Duration::ZERO);
+    let (after, _) = chassis.resume_until_active();
+    eprintln!("link back: active again after {after:?}");
+    chassis.fall_silent(Duration::from_millis(50));
+    let steps = &chassis.heard.command_counter_steps;
+    assert!(
+        steps.len() > 20,
+        "{} corner commands heard",
+        steps.len() + 1
+    );
+    assert!(
+        steps.iter().all(|s| *s == 1),
+        "corner command counter steps other than 1: {:?}",
+        steps.iter().filter(|s| **s != 1).collect::<Vec<_>>()
+    );
+    chassis.heard.states.clone()
 }
 
 /// After failsafe, good sets bring suspd back to active only after the recovery run of 25

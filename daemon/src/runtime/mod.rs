@@ -14,6 +14,7 @@
 pub mod clock;
 pub mod estimate_writer;
 pub mod memory;
+pub mod notify;
 pub mod outage;
 pub mod phase;
 pub mod realtime;
@@ -382,8 +383,13 @@ pub fn run(
     for w in &warnings {
         tracing::warn!("{w}");
     }
-    tracing::info!(bus = %spec, controller = %law_name, rate_hz = rate, pacing = ?config.daemon.pacing, "running");
+    let (mut notifier, notify_warning) = notify::Notifier::from_env();
+    if let Some(w) = notify_warning {
+        tracing::warn!("{w}");
+    }
+    tracing::info!(bus = %spec, controller = %law_name, rate_hz = rate, pacing = ?config.daemon.pacing, watchdog_keep_alive = ?notifier.keep_alive(), "running");
     on_ready();
+    notifier.ready();
 
     let mut stats = LoopStats::new()?;
     let clock = Monotonic;
@@ -505,6 +511,7 @@ pub fn run(
         if signals.reload.swap(false, Ordering::Relaxed) {
             reload(&config_path, law_name, dt, &mut core);
         }
+        notifier.cycle(clock.now_ns());
         if signals.dump_stats.swap(false, Ordering::Relaxed) {
             tracing::info!(
                 cycles = core.cycles(),
@@ -518,6 +525,7 @@ pub fn run(
     let allocations = allocations_before
         .zip(alloc_count::thread_allocations())
         .map(|(before, after)| after - before);
+    notifier.stopping();
     let final_command = core.shutdown();
     if let Err(e) = tx.send_together(&final_command) {
         tracing::error!(error = %e, "final zero-force command not sent");

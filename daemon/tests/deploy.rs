@@ -62,7 +62,10 @@ fn the_unit_keeps_least_privilege() {
         ("ProtectSystem", "strict"),
         ("ProtectHome", "yes"),
         ("PrivateTmp", "yes"),
-        ("RestrictAddressFamilies", "AF_CAN AF_UNIX AF_INET AF_NETLINK"),
+        (
+            "RestrictAddressFamilies",
+            "AF_CAN AF_UNIX AF_INET AF_NETLINK",
+        ),
         ("CapabilityBoundingSet", capabilities),
         ("AmbientCapabilities", capabilities),
         ("Restart", "on-failure"),
@@ -70,7 +73,12 @@ fn the_unit_keeps_least_privilege() {
     ] {
         assert_eq!(value(key).as_deref(), Some(expected), "{key}");
     }
-    for key in ["WatchdogSec", "LimitRTPRIO", "StartLimitBurst", "StartLimitIntervalSec"] {
+    for key in [
+        "WatchdogSec",
+        "LimitRTPRIO",
+        "StartLimitBurst",
+        "StartLimitIntervalSec",
+    ] {
         assert!(value(key).is_some(), "{key} missing");
     }
 }
@@ -100,7 +108,12 @@ fn suspd_notifies_ready_keeps_the_watchdog_alive_and_says_when_it_stops() {
         .set_read_timeout(Some(Duration::from_millis(100)))
         .unwrap();
     let mut daemon = Command::new(env!("CARGO_BIN_EXE_suspd"))
-        .args(["--bus", "udp:127.0.0.1:0,127.0.0.1:9", "--measurements", "state"])
+        .args([
+            "--bus",
+            "udp:127.0.0.1:0,127.0.0.1:9",
+            "--measurements",
+            "state",
+        ])
         .args(["--controller", "passive", "--no-rt"])
         .env("NOTIFY_SOCKET", &path)
         // A keep-alive due every 100 ms.
@@ -123,10 +136,18 @@ fn suspd_notifies_ready_keeps_the_watchdog_alive_and_says_when_it_stops() {
         messages.push(String::from_utf8_lossy(&buf[..n]).to_string());
     }
     assert!(status.success());
-    assert_eq!(messages.first().map(String::as_str), Some("READY=1"), "{messages:?}");
+    assert_eq!(
+        messages.first().map(String::as_str),
+        Some("READY=1"),
+        "{messages:?}"
+    );
     let keep_alives = messages.iter().filter(|m| *m == "WATCHDOG=1").count();
     // About 20 in the 2 s; a loaded machine may start late, not skip many.
     assert!(keep_alives >= 10, "{keep_alives} keep-alives: {messages:?}");
-    assert_eq!(messages.last().map(String::as_str), Some("STOPPING=1"), "{messages:?}");
+    assert_eq!(
+        messages.last().map(String::as_str),
+        Some("STOPPING=1"),
+        "{messages:?}"
+    );
     let _ = std::fs::remove_file(&path);
 }

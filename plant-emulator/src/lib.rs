@@ -23,6 +23,7 @@ pub mod sensors;
 pub mod sim;
 pub mod states_csv;
 mod statics;
+pub mod wire_faults;
 pub mod wk;
 
 pub use model::{Car, Corner, DeviceForces, State};

@@ -119,6 +119,13 @@ enum Command {
         /// Times in simulated seconds; no duration: to the end.
         #[arg(long, value_name = "FAULT")]
         sensor_fault: Vec<plant_emulator::sensor_faults::SensorFault>,
+        /// Real time only: a fault on the wire, KIND@START[+DURATION][:ARG[:ARG]]
+        /// (repeatable), on the measurement set of every cycle while it lasts: drop[:FRAME],
+        /// bad-crc, stuck-counter, counter-jump (once), out-of-range, wrong-length,
+        /// flood[:FRAMES_PER_S] (unknown id 0x7AB, default 7400/s), delay:MS[:EVERY_MS],
+        /// burst[:N] (N sets at once, default 2), duplicate. Times in simulated seconds.
+        #[arg(long, value_name = "FAULT", conflicts_with = "lockstep")]
+        inject: Vec<plant_emulator::wire_faults::WireFault>,
         /// Directory for metrics.json, emulator.json, can.log (candump -L) and states.csv.
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
@@ -218,6 +225,7 @@ fn try_main() -> Result<()> {
             measurements,
             sensor_noise,
             sensor_fault,
+            inject,
             out,
             priority,
             cpu,
@@ -280,6 +288,7 @@ fn try_main() -> Result<()> {
                 arm_timeout,
                 fifo_priority: priority,
                 cpu,
+                inject,
             };
             let summary = plant_emulator::runtime::run(node, cycles, &config, stop)?;
             println!("{}", serde_json::to_string(&summary)?);

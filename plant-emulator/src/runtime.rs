@@ -16,6 +16,7 @@ use crate::frames::CommandVerdict;
 use crate::metrics::Metrics;
 use crate::node::PlantNode;
 use crate::states_csv::{self, StateRow};
+use crate::wire_faults::{Delivery, WireFault, WirePlan};
 
 /// How a run is set up.
 #[derive(Debug, Clone)]
@@ -36,6 +37,8 @@ pub struct RunConfig {
     pub fifo_priority: Option<u8>,
     /// CPU to pin the cycle thread to.
     pub cpu: Option<usize>,
+    /// Real time: faults on the wire ([`crate::wire_faults`]).
+    pub inject: Vec<WireFault>,
 }
 
 /// Why a run stopped short.
@@ -108,6 +111,9 @@ pub struct RunSummary {
     pub fifo_priority: Option<u8>,
     /// What arming saw, when the run was armed.
     pub armed: Option<Armed>,
+    /// The wire faults injected (`--inject`), as given.
+    #[serde(default)]
+    pub injected: Vec<String>,
     /// Performance indices.
     pub metrics: Metrics,
 }
@@ -320,6 +326,9 @@ pub fn run(
     let mut decaying: Option<(usize, f64)> = None;
     let mut sent_at;
     let mut awaiting;
+    let mut wire = WirePlan::new(config.inject.clone());
+    // Late sets, each with when it is due.
+    let mut late: std::collections::VecDeque<(Instant, Vec<CanFrame>)> = Default::default();
     for cycle in 0..cycles {
         if stop.load(Ordering::Relaxed) {
             break;
@@ -329,15 +338,31 @@ pub fn run(
             sleep_until(start + period.mul_f64(cycle as f64));
         }
         let mut frames: Vec<CanFrame> = node.measurement_frames().collect();
+        let set = frames.len();
         if cycle % 10 == 0 {
             frames.push(node.status_frame(false));
             frames.push(node.vehicle_speed_frame());
         }
+        send_due(bus.as_mut(), &mut late, &mut log)?;
         sent_at = Instant::now();
         awaiting = true;
-        bus.send_together(&frames)?;
-        for f in &frames {
-            log.line(f);
+        // A link delivers in order: what follows a late set waits behind it.
+        let behind = late.back().map(|(due, _)| *due);
+        match wire.apply(node.sim().time(), frames, set, period) {
+            Delivery::Now(frames) => match behind {
+                Some(due) => late.push_back((due, frames)),
+                None => {
+                    bus.send_together(&frames)?;
+                    for f in &frames {
+                        log.line(f);
+                    }
+                }
+            },
+            Delivery::Late(frames, by) => {
+                let due = (sent_at + by).max(behind.unwrap_or(sent_at));
+                late.push_back((due, frames));
+            }
+            Delivery::Held => {}
         }
         if config.lockstep {
             let mut waited = Instant::now();
@@ -383,8 +408,13 @@ pub fn run(
             // the round trip is timed on arrival.
             let read_until = start + period.mul_f64(cycle as f64 + 1.0 - COMPUTE_MARGIN);
             loop {
-                let left = read_until.saturating_duration_since(Instant::now());
-                let Some(r) = bus.recv_timeout(left)? else {
+                send_due(bus.as_mut(), &mut late, &mut log)?;
+                let now = Instant::now();
+                let left = read_until.saturating_duration_since(now);
+                let next_late = late
+                    .front()
+                    .map(|(due, _)| due.saturating_duration_since(now));
+                let Some(r) = bus.recv_timeout(next_late.map_or(left, |d| d.min(left)))? else {
                     if left.is_zero() {
                         break;
                     }
@@ -469,6 +499,7 @@ pub fn run(
         commands_resumed: resumed,
         fifo_priority,
         armed,
+        injected: config.inject.iter().map(|f| f.to_string()).collect(),
         round_trip: round_trips.figures(),
         round_trip_recorded: round_trips.recorded(),
         metrics: node.metrics(),
@@ -478,6 +509,28 @@ pub fn run(
         write_json(&dir.join("emulator.json"), &summary)?;
     }
     Ok(summary)
+}
+
+/// Sends the late sets that are due, those due together in one write.
+fn send_due(
+    bus: &mut dyn canbus::Transport,
+    late: &mut std::collections::VecDeque<(Instant, Vec<CanFrame>)>,
+    log: &mut CanLog,
+) -> Result<(), RunError> {
+    let now = Instant::now();
+    let mut due = Vec::new();
+    while late.front().is_some_and(|(at, _)| *at <= now) {
+        if let Some((_, frames)) = late.pop_front() {
+            due.extend(frames);
+        }
+    }
+    if !due.is_empty() {
+        bus.send_together(&due)?;
+        for f in &due {
+            log.line(f);
+        }
+    }
+    Ok(())
 }
 
 fn write_json(path: &Path, value: &impl Serialize) -> Result<(), RunError> {

@@ -106,6 +106,8 @@ pub struct HilRun {
     /// Sensor faults the emulator injects, as `plant-emulator run --sensor-fault` takes them
     /// (SENSOR:KIND@START[+DURATION]; the sensor path only).
     pub sensor_faults: Vec<String>,
+    /// Real time: wire faults the emulator injects (`plant-emulator run --inject`).
+    pub inject: Vec<String>,
 }
 
 /// Which bus the two processes share: (suspd's spec, the emulator's spec, a description).
@@ -293,6 +295,9 @@ pub fn run(
     }
     for fault in &spec.sensor_faults {
         emulator_cmd.args(["--sensor-fault", fault]);
+    }
+    for fault in &spec.inject {
+        emulator_cmd.args(["--inject", fault]);
     }
     if spec.lockstep {
         emulator_cmd.arg("--lockstep");

@@ -388,6 +388,7 @@ fn suspd_stage(
         bin_dir: spec.bin_dir.clone(),
         realtime: spec.realtime.clone(),
         sensor_faults: Vec::new(),
+        inject: Vec::new(),
     };
     let report = hil_run::run(&run, hil_run::choose_bus(spec.bus.as_deref())?, |_| {})?;
     Ok(SuspdSlice {

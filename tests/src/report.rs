@@ -101,6 +101,9 @@ pub struct Faults {
     pub watchdog_trips_s: Vec<f64>,
     /// Real-time options suspd could not apply.
     pub realtime_warnings: Vec<String>,
+    /// Wire faults the emulator injected (`--inject`), as given; what suspd made of them is
+    /// in `rejected_by_kind`.
+    pub injected: Vec<String>,
 }
 
 /// Start-up, before the road.
@@ -161,6 +164,7 @@ impl Report {
                 commands_rejected_by_emulator: emulator.commands_rejected,
                 watchdog_trips_s: emulator.watchdog_trips,
                 realtime_warnings: suspd.realtime_warnings,
+                injected: emulator.injected,
             },
             realtime: Realtime {
                 plan: spec.realtime.clone(),

@@ -49,6 +49,7 @@ fn spec(name: &str, lockstep: bool, duration: Option<f64>) -> HilRun {
         bin_dir: sibling_binaries().unwrap(),
         realtime: RealtimePlan::where_permitted(),
         sensor_faults: Vec::new(),
+        inject: Vec::new(),
     }
 }
 

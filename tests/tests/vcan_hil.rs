@@ -50,6 +50,7 @@ fn spec(name: &str, lockstep: bool, duration: f64) -> HilRun {
         bin_dir: sibling_binaries().unwrap(),
         realtime: RealtimePlan::where_permitted(),
         sensor_faults: Vec::new(),
+        inject: Vec::new(),
     }
 }
 

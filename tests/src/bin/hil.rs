@@ -207,6 +207,13 @@ struct RunArgs {
     /// pitch_rate, roll_rate, seat_accel, seat_deflection; kinds: stuck, bias, gain, missing.
     #[arg(long, value_name = "FAULT")]
     sensor_fault: Vec<plant_emulator::sensor_faults::SensorFault>,
+    /// Real time: a fault on the wire the emulator injects, KIND@START[+DURATION][:ARG]
+    /// (repeatable; as `plant-emulator run --inject`): drop[:FRAME], bad-crc, stuck-counter,
+    /// counter-jump, out-of-range, wrong-length, flood[:FRAMES_PER_S], delay:MS[:EVERY_MS],
+    /// burst[:N], duplicate; e.g. `delay@0:5:50`. The report lists each beside what suspd
+    /// counted.
+    #[arg(long, value_name = "FAULT", conflicts_with = "lockstep")]
+    inject: Vec<plant_emulator::wire_faults::WireFault>,
 }
 
 #[derive(clap::Args, Debug)]
@@ -445,6 +452,7 @@ fn hil_run(args: &RunArgs) -> Result<()> {
         measurements: args.measurements.clone(),
         rate_hz: None,
         sensor_faults: args.sensor_fault.iter().map(|f| f.to_string()).collect(),
+        inject: args.inject.iter().map(|f| f.to_string()).collect(),
         bus: args.bus.clone(),
         out: args.out.clone(),
         bin_dir: hil::hil_run::sibling_binaries()?,
@@ -528,6 +536,23 @@ fn hil_run(args: &RunArgs) -> Result<()> {
         f.failsafe_entries,
         f.watchdog_trips_s.len()
     );
+    if !f.injected.is_empty() {
+        let counted: Vec<String> = f
+            .rejected_by_kind
+            .iter()
+            .filter(|(_, n)| **n > 0)
+            .map(|(kind, n)| format!("{kind} {n}"))
+            .collect();
+        println!(
+            "injected on the wire: {}; suspd counted: {}",
+            f.injected.join(", "),
+            if counted.is_empty() {
+                "nothing".to_string()
+            } else {
+                counted.join(", ")
+            }
+        );
+    }
     if let Some(before) = &f.before_the_road {
         println!(
             "before it: suspd steadily active after {:.2} s (overruns {}, failsafe entries {})",

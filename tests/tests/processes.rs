@@ -23,6 +23,7 @@ mod foreign_frames;
 #[path = "util/latency_json.rs"]
 mod latency_json;
 #[path = "util/sensor_faults.rs"]
+#[allow(dead_code)] // shared with `vcan_hil`, which also takes the link down and up
 mod sensor_faults;
 use sensor_faults::start_suspd;
 

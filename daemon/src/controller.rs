@@ -30,6 +30,10 @@ use crate::observer::{EstimateStatus, Observer};
 /// rejected one) before the cycle counts as without a set.
 pub const MAX_BRIDGED_CYCLES: u32 = 2;
 
+/// The longest gap between sets the observer predicts through (1 s at 500 Hz); after a
+/// longer one it starts again from rest.
+pub const MAX_PREDICTED_PERIODS: u32 = 500;
+
 /// The daemon's state machine: the heartbeat's `SUSPD_STATE` table (waiting for sensors,
 /// active, failsafe, shutdown).
 pub use suspension_dbc::SuspdState as DaemonState;
@@ -132,6 +136,8 @@ pub struct ControllerCore {
     observer_change: Change,
     observer_counter: Option<u8>,
     observer_step: u32,
+    /// Control periods since the estimate last moved on (suspd's own count).
+    periods_since_estimate: u32,
     estimate_sink: Option<EstimateSink>,
     speed_rx: E2eReceiver,
     since_speed: u32,
@@ -170,6 +176,7 @@ impl ControllerCore {
             observer_change: Change::None,
             observer_counter: None,
             observer_step: 0,
+            periods_since_estimate: 0,
             estimate_sink: None,
             speed_rx: E2eReceiver::new(config.e2e),
             since_speed: 0,
@@ -414,6 +421,9 @@ impl ControllerCore {
             self.fresh = false;
             self.advance_state();
         }
+        self.periods_since_estimate = self
+            .periods_since_estimate
+            .saturating_add(periods.saturating_sub(1));
     }
 
     /// A cycle missed its deadline.
@@ -455,6 +465,7 @@ impl ControllerCore {
     /// unless ACTIVE).
     pub fn decide(&mut self, dt: f64) -> Decision {
         self.age_speed();
+        self.periods_since_estimate = self.periods_since_estimate.saturating_add(1);
         if self.observer.is_some() {
             self.fresh = self.estimate();
         }
@@ -495,6 +506,7 @@ impl ControllerCore {
                     .observer_counter
                     .map(|c| (c + 1) % suspension_dbc::e2e::COUNTER_MODULUS);
                 self.observer_step = self.observer_step.wrapping_add(1);
+                self.periods_since_estimate = 0;
                 if let Some(sink) = &mut self.estimate_sink {
                     sink.push(EstimateRow {
                         step: self.observer_step,
@@ -518,17 +530,27 @@ impl ControllerCore {
             return EstimateStatus::Unobservable;
         };
         let modulus = suspension_dbc::e2e::COUNTER_MODULUS;
-        // Past half the counter's cycle the step is ambiguous: a sender that started again,
-        // not a set that late (the loop is in failsafe long before).
-        let periods = match self
-            .observer_counter
-            .map(|last| (counter + modulus - last % modulus) % modulus)
-        {
-            Some(p) if p <= modulus / 2 => p,
-            _ => 1,
-        };
+        // The counter says the step modulo 15; suspd's own count of periods since the
+        // estimate last moved says which: the step of that residue nearest to it. After a
+        // gap of 100 ms the estimate is predicted through 50 periods, not 5.
+        let elapsed = std::mem::take(&mut self.periods_since_estimate);
+        let periods = self.observer_counter.map_or(1, |last| {
+            let residue = u32::from((counter + modulus - last % modulus) % modulus);
+            let m = u32::from(modulus);
+            let wraps = ((f64::from(elapsed) - f64::from(residue)) / f64::from(m))
+                .round()
+                .max(0.0) as u32;
+            residue + m * wraps
+        });
         self.observer_counter = Some(counter);
-        let estimate = observer.step_after(&set.reading, u32::from(periods));
+        // A gap longer than the filter can predict through: it starts again from rest.
+        let periods = if periods > MAX_PREDICTED_PERIODS {
+            observer.reset();
+            1
+        } else {
+            periods
+        };
+        let estimate = observer.step_after(&set.reading, periods);
         self.latest = Some(estimate.measurement);
         self.observer_step = set.step;
         if let Some(sink) = &mut self.estimate_sink {

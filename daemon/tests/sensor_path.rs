@@ -295,3 +295,32 @@ fn vehicle_speed_frames_choose_the_observers_gains_and_their_silence_the_fallbac
         }
     }
 }
+
+#[test]
+fn a_gap_of_fifty_sets_costs_the_gap_and_the_recovery_run_and_flags_no_sensor() {
+    // 100 ms of sets missing a frame (a bad CRC on each, say), then whole sets again: the
+    // estimate is predicted through the 50 periods the counter's residue and suspd's own
+    // count agree on, the innovation tests wait out the filter's return, and the loop is
+    // back in control after the recovery run. A 5-period residue (50 mod 15) predicted as 5
+    // periods flagged healthy sensors and held failsafe for over a second.
+    let mut plant = plant(Measurements::Sensor, 4.0);
+    let mut core = core();
+    for _ in 0..600 {
+        cycle(&mut plant, &mut core, |_| true);
+    }
+    for _ in 0..50 {
+        cycle(&mut plant, &mut core, |f| f.id().raw() != 0x210);
+    }
+    let recovery = CoreConfig::default().recovery_cycles as usize;
+    let states: Vec<DaemonState> = (0..600)
+        .map(|_| cycle(&mut plant, &mut core, |_| true).state)
+        .collect();
+    let back = states
+        .iter()
+        .position(|s| *s == DaemonState::Active)
+        .expect("back in control");
+    assert!(back <= recovery + 2, "active again after {back} cycles");
+    assert!(states[back..].iter().all(|s| *s == DaemonState::Active));
+    assert_eq!(core.faults().get(FaultKind::SensorFlagged), 0);
+    assert_eq!(core.failsafe_entries(), 1);
+}

@@ -263,6 +263,65 @@ fn estimate_statuses(dir: &Path, first_step: u64) -> Vec<(u64, String)> {
         .collect()
 }
 
+/// A real-time run of 2.5 s over UDP with one wire fault; the report.
+fn run_with_injected(name: &str, fault: &str) -> serde_json::Value {
+    let run_spec = HilRun {
+        inject: vec![fault.into()],
+        ..spec(&format!("inject-{name}"), false, Some(2.5))
+    };
+    let report =
+        serde_json::to_value(run(&run_spec, choose_bus(Some("udp")).unwrap(), |_| {}).unwrap())
+            .unwrap();
+    assert_eq!(report["faults"]["injected"][0], fault);
+    eprintln!(
+        "{fault}: counted {}, failsafe entries {}",
+        report["faults"]["rejected_by_kind"], report["faults"]["failsafe_entries"]
+    );
+    report
+}
+
+fn counted(report: &serde_json::Value, kind: &str) -> u64 {
+    report["faults"]["rejected_by_kind"][kind].as_u64().unwrap()
+}
+
+#[test]
+fn each_wire_fault_injected_over_udp_is_counted_as_its_kind() {
+    let _serial = serial();
+    // 0.1 s from t = 1 s: 50 sets at 500 Hz, each with its first frame spoilt.
+    let fifty = 49..=51;
+    for (kind, counted_as) in [
+        ("bad-crc", "BadCrc"),
+        ("wrong-length", "BadLength"),
+        ("out-of-range", "OutOfRange"),
+    ] {
+        let report = run_with_injected(kind, &format!("{kind}@1+0.1"));
+        let n = counted(&report, counted_as);
+        assert!(fifty.contains(&n), "{kind}: {counted_as} {n}");
+        // The 100 ms gap is a failsafe and its recovery run, not a flagged sensor (the
+        // timing is `sensor_path`'s test, in lockstep).
+        assert_eq!(counted(&report, "SensorFlagged"), 0, "{kind}");
+    }
+    // A counter that stops: every frame after the first repeats it.
+    let report = run_with_injected("stuck-counter", "stuck-counter@1+0.1");
+    let n = counted(&report, "CounterRepeat");
+    assert!((45..=51).contains(&n), "stuck-counter: CounterRepeat {n}");
+    // Each frame of 50 sets twice: the copies repeat their counters.
+    let report = run_with_injected("duplicate", "duplicate@1+0.1");
+    let n = counted(&report, "CounterRepeat");
+    assert!((190..=204).contains(&n), "duplicate: CounterRepeat {n}");
+    let report = run_with_injected("counter-jump", "counter-jump@1");
+    assert!(counted(&report, "CounterJump") >= 1);
+    // 0.5 s of a 7,400 frame/s flood of an unknown id.
+    let report = run_with_injected("flood", "flood@1+0.5");
+    let n = counted(&report, "UnknownId");
+    assert!((3600..=3800).contains(&n), "flood: UnknownId {n}");
+    // A frame of the set missing for 0.1 s: the observer bridges two cycles, then the
+    // sets are incomplete, then failsafe.
+    let report = run_with_injected("drop", "drop@1+0.1:2");
+    assert!(counted(&report, "SensorTimeout") >= 40);
+    assert!(report["faults"]["failsafe_entries"].as_u64().unwrap() >= 1);
+}
+
 #[test]
 fn sensor_faults_injected_in_a_real_time_run_over_udp_are_flagged_within_100_ms() {
     let _serial = serial();

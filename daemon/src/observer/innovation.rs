@@ -9,6 +9,10 @@
 
 use super::model::NY;
 
+/// Cycles of test pause per period of gap: the filter's slowest states (the seat's force)
+/// take about this long to come back from a prediction through the gap.
+pub const GAP_PAUSE_FACTOR: u32 = 4;
+
 /// The tests of every sensor.
 #[derive(Debug, Clone)]
 pub struct InnovationMonitor {
@@ -107,6 +111,18 @@ impl InnovationMonitor {
         if self.filled > 0 {
             self.restart_windows();
         }
+    }
+
+    /// After a gap the estimate was predicted through: the innovations that follow measure
+    /// that prediction and the filter's return from it, not a sensor, so the windows start
+    /// again and the tests wait [`GAP_PAUSE_FACTOR`] times as many cycles as the gap lasted
+    /// (at most the start-up wait).
+    pub fn after_gap(&mut self, periods: u32) {
+        self.restart_windows();
+        let wait = periods
+            .saturating_mul(GAP_PAUSE_FACTOR)
+            .min(self.start_cycles);
+        self.started = self.started.min(self.start_cycles - wait);
     }
 
     /// Forgets every window and flag (the filter starts again).

@@ -30,6 +30,10 @@ use crate::vehicle::Vehicle;
 /// The speeds gains are made for, m/s; the nearest to the vehicle's speed is used.
 pub const TABLE_SPEEDS: [f64; 7] = [5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 40.0];
 
+/// A reading this many periods or more after the last pauses the innovation tests (see
+/// [`innovation::InnovationMonitor::after_gap`]): two missing sets are bridged as usual.
+pub const GAP_TEST_PAUSE_PERIODS: u32 = 3;
+
 /// One reading of every sensor, in the SENSOR group's signal order (see [`model::sensor`]).
 pub type SensorReading = [f64; NY];
 
@@ -256,6 +260,9 @@ impl Observer {
             }
         }
         self.predicted_cycles += u64::from(periods.saturating_sub(1));
+        if periods > GAP_TEST_PAUSE_PERIODS {
+            self.monitor.after_gap(periods);
+        }
         let predicted = design.model.c * prior;
         let nu: [f64; NY] = std::array::from_fn(|i| y[i] - predicted[i]);
         let fitted = design.model.fitted;

@@ -247,6 +247,47 @@ fn real_time_between_processes_has_at_most_one_failsafe_and_without_one_stays_wi
     eprintln!("latency: {}", report["latency"]);
 }
 
+#[test]
+fn sets_in_pairs_keep_suspd_in_control_within_5_percent() {
+    let _serial = serial();
+    let reference = in_process(Some(6.0), Measurements::Sensor);
+    // A bridge delivering the sets two at once from the road's start: every other cycle has
+    // none, and the next takes both. (A set 5 ms late every 50 ms, `delay@0:5:50`, is three
+    // cycles without a set at 500 Hz: failsafe at the first, and the 25-cycle recovery run
+    // never completes between two; see the README.)
+    let fault = "burst@0:2";
+    let run_spec = HilRun {
+        inject: vec![fault.into()],
+        ..spec("run-bursty-pairs", false, Some(6.0))
+    };
+    let report =
+        serde_json::to_value(run(&run_spec, choose_bus(Some("udp")).unwrap(), |_| {}).unwrap())
+            .unwrap();
+    let failsafe = report["faults"]["failsafe_entries"].as_u64().unwrap();
+    eprintln!(
+        "{fault}: failsafe {failsafe}, faults {}",
+        report["faults"]["rejected_by_kind"]
+    );
+    let m = &report["metrics"];
+    let mut worst: f64 = 0.0;
+    for o in ["seat", "heave", "pitch", "roll"] {
+        for k in ["rms_disp", "rms_acc"] {
+            let (a, b) = (m[o][k].as_f64().unwrap(), reference[o][k].as_f64().unwrap());
+            eprintln!(
+                "  {o}.{k}: {a:.6} vs {b:.6} ({:+.2} %)",
+                100.0 * (a / b - 1.0)
+            );
+            worst = worst.max((a / b - 1.0).abs());
+        }
+    }
+    assert!(failsafe <= 1, "{fault}: {failsafe} failsafe entries");
+    assert!(
+        worst < 0.05,
+        "{fault}: {:.1} % off the in-process run",
+        100.0 * worst
+    );
+}
+
 /// The estimate log's rows from `first_step` on: (step, status).
 fn estimate_statuses(dir: &Path, first_step: u64) -> Vec<(u64, String)> {
     let mut reader = csv::Reader::from_path(dir.join("estimates.csv")).unwrap();

@@ -178,6 +178,28 @@ fn pitch_rate_error_by_offset(dir: &Path) -> (i64, Vec<f64>) {
     (best as i64 - 3, errors)
 }
 
+/// The eight RMS figures of a run beside the in-process run's, printed: (name, ours, theirs).
+fn against_in_process(
+    metrics: &serde_json::Value,
+    reference: &serde_json::Value,
+) -> Vec<(String, f64, f64)> {
+    let mut figures = Vec::new();
+    for o in ["seat", "heave", "pitch", "roll"] {
+        for k in ["rms_disp", "rms_acc"] {
+            let (a, b) = (
+                metrics[o][k].as_f64().unwrap(),
+                reference[o][k].as_f64().unwrap(),
+            );
+            eprintln!(
+                "{o}.{k}: {a:.6} vs {b:.6} ({:+.2} %)",
+                100.0 * (a / b - 1.0)
+            );
+            figures.push((format!("{o}.{k}"), a, b));
+        }
+    }
+    figures
+}
+
 #[test]
 fn real_time_between_processes_has_at_most_one_failsafe_and_without_one_stays_within_5_percent() {
     let _serial = serial();
@@ -231,17 +253,13 @@ fn real_time_between_processes_has_at_most_one_failsafe_and_without_one_stays_wi
         "actuator-watchdog trips in more than one episode: {}",
         report["faults"]
     );
-    for o in ["seat", "heave", "pitch", "roll"] {
-        for k in ["rms_disp", "rms_acc"] {
-            let (a, b) = (m[o][k].as_f64().unwrap(), reference[o][k].as_f64().unwrap());
-            eprintln!(
-                "{o}.{k}: {a:.6} vs {b:.6} ({:+.2} %)",
-                100.0 * (a / b - 1.0)
+    for (figure, a, b) in against_in_process(m, &reference) {
+        assert!(a.is_finite() && a > 0.0);
+        if failsafe == 0 && trips.is_empty() {
+            assert!(
+                (a / b - 1.0).abs() < 0.05,
+                "{figure}: {a} vs in-process {b}"
             );
-            assert!(a.is_finite() && a > 0.0);
-            if failsafe == 0 && trips.is_empty() {
-                assert!((a / b - 1.0).abs() < 0.05, "{o}.{k}: {a} vs in-process {b}");
-            }
         }
     }
     eprintln!("latency: {}", report["latency"]);
@@ -268,18 +286,9 @@ fn sets_in_pairs_keep_suspd_in_control_within_5_percent() {
         "{fault}: failsafe {failsafe}, faults {}",
         report["faults"]["rejected_by_kind"]
     );
-    let m = &report["metrics"];
-    let mut worst: f64 = 0.0;
-    for o in ["seat", "heave", "pitch", "roll"] {
-        for k in ["rms_disp", "rms_acc"] {
-            let (a, b) = (m[o][k].as_f64().unwrap(), reference[o][k].as_f64().unwrap());
-            eprintln!(
-                "  {o}.{k}: {a:.6} vs {b:.6} ({:+.2} %)",
-                100.0 * (a / b - 1.0)
-            );
-            worst = worst.max((a / b - 1.0).abs());
-        }
-    }
+    let worst = against_in_process(&report["metrics"], &reference)
+        .iter()
+        .fold(0.0f64, |w, (_, a, b)| w.max((a / b - 1.0).abs()));
     assert!(failsafe <= 1, "{fault}: {failsafe} failsafe entries");
     assert!(
         worst < 0.05,

@@ -421,18 +421,32 @@ pub fn run(
             }
             Source::Direct(reader) => {
                 // A cycle as each set completes; when none has for the silence allowed, a
-                // cycle without one (failsafe), then one a period on suspd's own clock.
+                // cycle without one (failsafe), then one a period on suspd's own clock. A
+                // lockstep peer pairs each command with its set, so a waiting lockstep suspd
+                // (before the first set, after the road) sends nothing unasked.
                 let waited_periods = if silent { 1 } else { silence_periods };
-                let deadline =
-                    last_cycle_ns + u64::from(waited_periods) * period_ns + sensor_wait_ns;
+                let deadline = (config.daemon.pacing != Pacing::Lockstep
+                    || core.state() != DaemonState::WaitingForSensors)
+                    .then(|| {
+                        last_cycle_ns + u64::from(waited_periods) * period_ns + sensor_wait_ns
+                    });
                 let now = loop {
                     let now = clock.now_ns();
-                    if core.has_fresh_set() || now >= deadline {
-                        break now;
+                    if core.has_fresh_set() || deadline.is_some_and(|d| now >= d) {
+                        break Some(now);
                     }
-                    if let Some(stamped) = reader.next(Duration::from_nanos(deadline - now)) {
+                    if signals.stop.load(Ordering::Relaxed) {
+                        break None;
+                    }
+                    let wait = deadline.map_or(Duration::from_millis(100), |d| {
+                        Duration::from_nanos(d - now)
+                    });
+                    if let Some(stamped) = reader.next(wait) {
                         intake.take(stamped, &mut core, &clock);
                     }
+                };
+                let Some(now) = now else {
+                    continue;
                 };
                 silent = !core.has_fresh_set();
                 if silent {

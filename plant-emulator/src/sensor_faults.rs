@@ -199,20 +199,8 @@ impl std::str::FromStr for SensorFault {
                 "sensor fault {text:?}: no fault kind {kind:?} (kinds: stuck, bias, gain, missing)"
             )
         })?;
-        let (start, duration) = match when.split_once('+') {
-            Some((s, d)) => (s, Some(d)),
-            None => (when, None),
-        };
-        let seconds = |v: &str, what: &str| -> Result<f64, String> {
-            v.parse::<f64>()
-                .ok()
-                .filter(|x| x.is_finite() && *x >= 0.0)
-                .ok_or_else(|| {
-                    format!("sensor fault {text:?}: {what} {v:?} is not a time in seconds, zero or above")
-                })
-        };
-        let start = seconds(start, "start")?;
-        let duration = duration.map(|d| seconds(d, "duration")).transpose()?;
+        let (start, duration) =
+            parse_interval(when).map_err(|e| format!("sensor fault {text:?}: {e}"))?;
         Ok(SensorFault {
             sensor,
             kind,
@@ -220,6 +208,24 @@ impl std::str::FromStr for SensorFault {
             duration,
         })
     }
+}
+
+/// `START[+DURATION]` in seconds, each zero or above (shared by the wire faults).
+pub(crate) fn parse_interval(when: &str) -> Result<(f64, Option<f64>), String> {
+    let (start, duration) = match when.split_once('+') {
+        Some((s, d)) => (s, Some(d)),
+        None => (when, None),
+    };
+    let seconds = |v: &str, what: &str| -> Result<f64, String> {
+        v.parse::<f64>()
+            .ok()
+            .filter(|x| x.is_finite() && *x >= 0.0)
+            .ok_or_else(|| format!("{what} {v:?} is not a time in seconds, zero or above"))
+    };
+    Ok((
+        seconds(start, "start")?,
+        duration.map(|d| seconds(d, "duration")).transpose()?,
+    ))
 }
 
 /// The faults of a run, with what a stuck sensor holds.

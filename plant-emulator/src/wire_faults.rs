@@ -114,18 +114,13 @@ impl std::str::FromStr for WireFault {
         let mut parts = rest.split(':');
         let when = parts.next().unwrap_or_default();
         let args: Vec<&str> = parts.collect();
-        let (start, duration) = match when.split_once('+') {
-            Some((s, d)) => (s, Some(d)),
-            None => (when, None),
-        };
+        let (start, duration) = crate::sensor_faults::parse_interval(when).map_err(bad)?;
         let number = |v: &str, what: &str| -> Result<f64, String> {
             v.parse::<f64>()
                 .ok()
                 .filter(|x| x.is_finite() && *x >= 0.0)
                 .ok_or_else(|| bad(format!("{what} {v:?} is not a number, zero or above")))
         };
-        let start = number(start, "start (s)")?;
-        let duration = duration.map(|d| number(d, "duration (s)")).transpose()?;
         let arg = |i: usize| args.get(i).copied();
         let ms = |v: &str, what: &str| -> Result<Duration, String> {
             Ok(Duration::from_secs_f64(number(v, what)? / 1e3))

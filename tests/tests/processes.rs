@@ -955,7 +955,7 @@ fn the_receive_and_control_threads_run_at_the_configured_fifo_priority() {
 }
 
 #[test]
-fn under_a_cpu_hog_at_real_time_priority_the_demo_has_at_most_one_failsafe_and_few_late_sets_and_undisturbed_stays_within_1_percent(
+fn under_a_cpu_hog_at_real_time_priority_the_demo_has_at_most_one_failsafe_and_few_late_sets_and_undisturbed_stays_within_1_percent_in_acceleration_2_in_displacement(
 ) {
     let _serial = serial();
     let spec = spec("run-under-load", false, None);
@@ -979,8 +979,12 @@ fn under_a_cpu_hog_at_real_time_priority_the_demo_has_at_most_one_failsafe_and_f
     // several times within a second (nine trips 100 ms apart were seen). The bounds: one
     // failsafe entry, late sets on at most 1 % of the cycles, two episodes of watchdog trips.
     // The figures: a run with no failsafe, trip or skipped cycle is the in-process run to
-    // 1 %; one with skipped cycles but neither failsafe nor trip to 3 % (ten skipped cycles
-    // moved pitch 1.1 %); a trip zeroes the forces for a while and is not compared.
+    // 1 % in acceleration and 2 % in displacement; one with skipped cycles but neither
+    // failsafe nor trip to 3 % (ten skipped cycles moved pitch 1.1 %); a trip zeroes the
+    // forces for a while and is not compared. Displacement gets the wider bound because a
+    // cycle on a late set steps the observer's slow road estimate, which displacement RMS
+    // reads: over 32 runs 5-67 late sets moved seat displacement -1.42 % to +0.31 %, with
+    // no link to how many, while no acceleration moved more than 0.17 %.
     let faults = &report["faults"];
     eprintln!("faults under load: {faults}");
     eprintln!("latency under load: {}", report["latency"]["wake_up"]);
@@ -1001,9 +1005,10 @@ fn under_a_cpu_hog_at_real_time_priority_the_demo_has_at_most_one_failsafe_and_f
         episodes <= 2,
         "{episodes} episodes of actuator-watchdog trips under load: {trips:?}"
     );
-    let bound = match (failsafe, trips.is_empty(), overruns) {
-        (0, true, 0) => Some(0.01),
-        (0, true, _) => Some(0.03),
+    let bound = |k: &str| match (failsafe, trips.is_empty(), overruns, k) {
+        (0, true, 0, "rms_acc") => Some(0.01),
+        (0, true, 0, _) => Some(0.02),
+        (0, true, _, _) => Some(0.03),
         _ => None,
     };
     for o in ["seat", "heave", "pitch", "roll"] {
@@ -1014,7 +1019,7 @@ fn under_a_cpu_hog_at_real_time_priority_the_demo_has_at_most_one_failsafe_and_f
             );
             eprintln!("{o}.{k}: {:+.3} % under load", 100.0 * (a / b - 1.0));
             assert!(a.is_finite() && a > 0.0);
-            if let Some(bound) = bound {
+            if let Some(bound) = bound(k) {
                 assert!(
                     (a / b - 1.0).abs() < bound,
                     "{o}.{k}: {a} vs in-process {b}"

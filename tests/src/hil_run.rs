@@ -108,6 +108,8 @@ pub struct HilRun {
     pub sensor_faults: Vec<String>,
     /// Real time: wire faults the emulator injects (`plant-emulator run --inject`).
     pub inject: Vec<String>,
+    /// suspd's configuration file (`suspd --config`); the flags above override its keys.
+    pub suspd_config: Option<PathBuf>,
 }
 
 /// Which bus the two processes share: (suspd's spec, the emulator's spec, a description).
@@ -249,6 +251,9 @@ pub fn run(
     }
     if let Some(rate) = spec.rate_hz {
         suspd_cmd.args(["--rate", &rate.to_string()]);
+    }
+    if let Some(config) = &spec.suspd_config {
+        suspd_cmd.arg("--config").arg(config);
     }
     let mut suspd = Reaped::new(suspd_cmd.spawn().map_err(io("cannot start suspd"))?);
     let mut ready = String::new();

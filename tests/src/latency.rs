@@ -389,6 +389,7 @@ fn suspd_stage(
         realtime: spec.realtime.clone(),
         sensor_faults: Vec::new(),
         inject: Vec::new(),
+        suspd_config: None,
     };
     let report = hil_run::run(&run, hil_run::choose_bus(spec.bus.as_deref())?, |_| {})?;
     Ok(SuspdSlice {

@@ -51,6 +51,7 @@ fn spec(name: &str, lockstep: bool, duration: Option<f64>) -> HilRun {
         realtime: RealtimePlan::where_permitted(),
         sensor_faults: Vec::new(),
         inject: Vec::new(),
+        suspd_config: None,
     }
 }
 
@@ -267,28 +268,45 @@ fn real_time_between_processes_has_at_most_one_failsafe_and_without_one_stays_wi
 
 #[test]
 fn sets_in_pairs_keep_suspd_in_control_within_5_percent() {
+    // A bridge delivering the sets two at once from the road's start: every other cycle has
+    // none, and the next takes both.
+    bursty_run_stays_in_control("run-bursty-pairs", "burst@0:2", None);
+}
+
+#[test]
+fn sets_5_ms_late_every_50_ms_keep_suspd_in_control_within_5_percent_with_4_cycles_to_failsafe() {
+    // In order, as a bridge delays them: the set due at k+1 comes 5 ms late with the two
+    // behind it, so cycles k+1..k+3 (each 150 us after its set was due) have none. Three
+    // cycles without a set is what the default calls silence; a bridged bus takes a fourth.
+    let dir = out_dir("bridged-config");
+    std::fs::create_dir_all(&dir).unwrap();
+    let config = dir.join("bridged.toml");
+    std::fs::write(&config, "[daemon]\nsensor_timeout_cycles = 4\n").unwrap();
+    bursty_run_stays_in_control("run-bursty-late", "delay@0:5:50", Some(config));
+}
+
+/// A 6 s real-time run over UDP with one wire fault from the road's start: at most one
+/// failsafe entry, and every figure within 5 % of the in-process run.
+fn bursty_run_stays_in_control(name: &str, fault: &str, suspd_config: Option<PathBuf>) {
     let _serial = serial();
     let reference = in_process(Some(6.0), Measurements::Sensor);
-    // A bridge delivering the sets two at once from the road's start: every other cycle has
-    // none, and the next takes both. (A set 5 ms late every 50 ms, `delay@0:5:50`, is three
-    // cycles without a set at 500 Hz: failsafe at the first, and the 25-cycle recovery run
-    // never completes between two; see the README.)
-    let fault = "burst@0:2";
     let run_spec = HilRun {
         inject: vec![fault.into()],
-        ..spec("run-bursty-pairs", false, Some(6.0))
+        suspd_config,
+        ..spec(name, false, Some(6.0))
     };
     let report =
         serde_json::to_value(run(&run_spec, choose_bus(Some("udp")).unwrap(), |_| {}).unwrap())
             .unwrap();
     let failsafe = report["faults"]["failsafe_entries"].as_u64().unwrap();
-    eprintln!(
-        "{fault}: failsafe {failsafe}, faults {}",
-        report["faults"]["rejected_by_kind"]
-    );
     let worst = against_in_process(&report["metrics"], &reference)
         .iter()
         .fold(0.0f64, |w, (_, a, b)| w.max((a / b - 1.0).abs()));
+    eprintln!(
+        "{fault}: failsafe {failsafe}, worst figure {:+.2} % off, faults {}",
+        100.0 * worst,
+        report["faults"]["rejected_by_kind"]
+    );
     assert!(failsafe <= 1, "{fault}: {failsafe} failsafe entries");
     assert!(
         worst < 0.05,

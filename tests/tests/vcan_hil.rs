@@ -51,6 +51,7 @@ fn spec(name: &str, lockstep: bool, duration: f64) -> HilRun {
         realtime: RealtimePlan::where_permitted(),
         sensor_faults: Vec::new(),
         inject: Vec::new(),
+        suspd_config: None,
     }
 }
 

@@ -214,6 +214,11 @@ struct RunArgs {
     /// counted.
     #[arg(long, value_name = "FAULT", conflicts_with = "lockstep")]
     inject: Vec<plant_emulator::wire_faults::WireFault>,
+    /// suspd's configuration file (as `suspd --config`), e.g. a longer
+    /// `daemon.sensor_timeout_cycles` for a bridged bus; bus, law, measurements, pacing and
+    /// real time are this command's and override it.
+    #[arg(long, value_name = "FILE")]
+    suspd_config: Option<PathBuf>,
 }
 
 #[derive(clap::Args, Debug)]
@@ -453,6 +458,7 @@ fn hil_run(args: &RunArgs) -> Result<()> {
         rate_hz: None,
         sensor_faults: args.sensor_fault.iter().map(|f| f.to_string()).collect(),
         inject: args.inject.iter().map(|f| f.to_string()).collect(),
+        suspd_config: args.suspd_config.clone(),
         bus: args.bus.clone(),
         out: args.out.clone(),
         bin_dir: hil::hil_run::sibling_binaries()?,

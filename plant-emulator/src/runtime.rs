@@ -114,6 +114,10 @@ pub struct RunSummary {
     /// The wire faults injected (`--inject`), as given.
     #[serde(default)]
     pub injected: Vec<String>,
+    /// Per injected fault, in order: the frames it spoilt, sent or dropped (for `delay` and
+    /// `burst`, the sets it held back).
+    #[serde(default)]
+    pub injected_affected: Vec<u64>,
     /// Performance indices.
     pub metrics: Metrics,
 }
@@ -500,6 +504,7 @@ pub fn run(
         fifo_priority,
         armed,
         injected: config.inject.iter().map(|f| f.to_string()).collect(),
+        injected_affected: wire.affected().to_vec(),
         round_trip: round_trips.figures(),
         round_trip_recorded: round_trips.recorded(),
         metrics: node.metrics(),

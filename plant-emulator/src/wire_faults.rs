@@ -188,8 +188,9 @@ pub enum Delivery {
 #[derive(Debug, Clone, Default)]
 pub struct WirePlan {
     faults: Vec<WireFault>,
+    /// Per fault: the frames it spoilt, sent or dropped (sets, for delay and burst).
+    affected: Vec<u64>,
     stuck_counter: Option<u8>,
-    jumped: bool,
     held: Vec<CanFrame>,
     held_sets: usize,
     flood_owed: f64,
@@ -226,6 +227,7 @@ impl WirePlan {
     /// A plan of these faults.
     pub fn new(faults: Vec<WireFault>) -> Self {
         WirePlan {
+            affected: vec![0; faults.len()],
             faults,
             ..WirePlan::default()
         }
@@ -234,6 +236,12 @@ impl WirePlan {
     /// The faults.
     pub fn faults(&self) -> &[WireFault] {
         &self.faults
+    }
+
+    /// Per fault, in order: the frames it spoilt, sent or dropped so far (for `delay` and
+    /// `burst`, the sets it held back).
+    pub fn affected(&self) -> &[u64] {
+        &self.affected
     }
 
     /// The faults active at `time` (s) applied to a cycle's frames, `set` of which (the
@@ -252,9 +260,12 @@ impl WirePlan {
         let mut extra = Vec::new();
         let mut drop = [false; 4];
         let faults = self.faults.clone();
-        for fault in faults.iter().filter(|f| f.active(time)) {
-            match fault.kind {
-                WireFaultKind::Drop(i) => drop[i] = true,
+        for (index, fault) in faults.iter().enumerate().filter(|(_, f)| f.active(time)) {
+            let touched = match fault.kind {
+                WireFaultKind::Drop(i) if i < set => {
+                    drop[i] = true;
+                    1
+                }
                 WireFaultKind::BadCrc if set > 0 => {
                     let mut payload = frames[0].data().to_vec();
                     if let Some(checksum) = payload.get_mut(7) {
@@ -263,16 +274,19 @@ impl WirePlan {
                     if let Ok(f) = CanFrame::new(frames[0].id(), &payload) {
                         frames[0] = f;
                     }
+                    1
                 }
                 WireFaultKind::StuckCounter if set > 0 => {
                     stuck = true;
                     let counter = *self.stuck_counter.get_or_insert(counter_of(&frames[0]));
                     frames[0] = reprotected(&frames[0], counter, |_, _| {});
+                    1
                 }
-                WireFaultKind::CounterJump if set > 0 && !self.jumped => {
-                    self.jumped = true;
+                // Once per fault: the first frame of its interval.
+                WireFaultKind::CounterJump if set > 0 && self.affected[index] == 0 => {
                     let counter = counter_of(&frames[0]) + COUNTER_JUMP;
                     frames[0] = reprotected(&frames[0], counter, |_, _| {});
+                    1
                 }
                 WireFaultKind::OutOfRange if set > 0 => {
                     let counter = counter_of(&frames[0]);
@@ -287,21 +301,25 @@ impl WirePlan {
                             s.set_raw_unchecked(payload, s.raw_limits().1);
                         }
                     });
+                    1
                 }
                 WireFaultKind::WrongLength if set > 0 => {
                     let data = frames[0].data();
                     if let Ok(f) = CanFrame::new(frames[0].id(), &data[..data.len().min(6)]) {
                         frames[0] = f;
                     }
+                    1
                 }
                 WireFaultKind::Flood(fps) => {
                     self.flood_owed += fps * period.as_secs_f64();
+                    let before = extra.len();
                     while self.flood_owed >= 1.0 {
                         self.flood_owed -= 1.0;
                         if let Ok(f) = CanFrame::new(CanId::Standard(FLOOD_ID), &[0xA5; 8]) {
                             extra.push(f);
                         }
                     }
+                    (extra.len() - before) as u64
                 }
                 WireFaultKind::Delay { late: by, every } => {
                     let due = match (every, self.last_late_at) {
@@ -312,14 +330,20 @@ impl WirePlan {
                         self.last_late_at = Some(time);
                         late = Some(by);
                     }
+                    u64::from(due)
                 }
-                WireFaultKind::Burst(n) => burst = Some(n),
+                WireFaultKind::Burst(n) => {
+                    burst = Some(n);
+                    1
+                }
                 WireFaultKind::Duplicate => {
                     let copies: Vec<CanFrame> = frames[..set].to_vec();
                     extra.extend(copies);
+                    set as u64
                 }
-                _ => {}
-            }
+                _ => 0,
+            };
+            self.affected[index] += touched;
         }
         if !stuck {
             self.stuck_counter = None;
@@ -434,12 +458,23 @@ mod tests {
         let mut jump = WirePlan::new(vec!["counter-jump@1".parse().unwrap()]);
         let got = check(&mut jump, &[0.0, 0.5, 1.0, 1.5]);
         assert!(got[1].is_ok() && got[2].is_err(), "{got:?}");
+        assert_eq!(jump.affected(), [1]);
+        // Each counter-jump fault jumps once, the first frame of its interval.
+        let mut two = WirePlan::new(vec![
+            "counter-jump@1+0.1".parse().unwrap(),
+            "counter-jump@2+0.1".parse().unwrap(),
+        ]);
+        let got = check(&mut two, &[0.0, 1.0, 1.05, 1.5, 1.6, 1.7, 2.0, 2.05]);
+        let failed: Vec<usize> = (0..got.len()).filter(|&i| got[i].is_err()).collect();
+        assert!(failed.contains(&1) && failed.contains(&6), "{got:?}");
+        assert_eq!(two.affected(), [1, 1]);
         let mut stuck = WirePlan::new(vec!["stuck-counter@1".parse().unwrap()]);
         let got = check(&mut stuck, &[0.0, 1.0, 1.1, 1.2]);
         assert!(
             got[1].is_ok() && got[2].is_err() && got[3].is_err(),
             "{got:?}"
         );
+        assert_eq!(stuck.affected(), [3]);
     }
 
     #[test]
@@ -456,6 +491,7 @@ mod tests {
             .map(|i| matches!(apply(&mut plan, i as f64 * 0.002, &all[0]), Delivery::Late(_, d) if d == Duration::from_millis(5)))
             .collect();
         assert_eq!(late.iter().filter(|l| **l).count(), 4, "{late:?}");
+        assert_eq!(plan.affected(), [4]);
     }
 
     #[test]
@@ -473,7 +509,8 @@ mod tests {
             count(&mut WirePlan::new(vec!["duplicate@0".parse().unwrap()])).len(),
             8
         );
-        let flood = count(&mut WirePlan::new(vec!["flood@0:5000".parse().unwrap()]));
+        let mut flooding = WirePlan::new(vec!["flood@0:5000".parse().unwrap()]);
+        let flood = count(&mut flooding);
         assert_eq!(
             flood
                 .iter()
@@ -481,6 +518,7 @@ mod tests {
                 .count(),
             10
         );
+        assert_eq!(flooding.affected(), [10]);
         let short = count(&mut WirePlan::new(vec!["wrong-length@0".parse().unwrap()]));
         assert_eq!(short[0].data().len(), 6);
     }

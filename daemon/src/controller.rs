@@ -157,6 +157,7 @@ pub struct ControllerCore {
     faults_in_last_heartbeat: u16,
     overruns: u64,
     failsafe_entries: u64,
+    failsafe_exits: u64,
     cycle: u64,
     heartbeat_e2e: E2eSender,
     fault_e2e: E2eSender,
@@ -195,6 +196,7 @@ impl ControllerCore {
             faults_in_last_heartbeat: 0,
             overruns: 0,
             failsafe_entries: 0,
+            failsafe_exits: 0,
             cycle: 0,
             heartbeat_e2e: E2eSender::new(),
             fault_e2e: E2eSender::new(),
@@ -269,6 +271,11 @@ impl ControllerCore {
     /// Entries into failsafe since start.
     pub fn failsafe_entries(&self) -> u64 {
         self.failsafe_entries
+    }
+
+    /// Recoveries from failsafe to ACTIVE (each after its recovery run) since start.
+    pub fn failsafe_exits(&self) -> u64 {
+        self.failsafe_exits
     }
 
     /// Cycles run.
@@ -449,7 +456,8 @@ impl ControllerCore {
                 self.enter_failsafe()
             }
             DaemonState::Failsafe if self.good_run >= self.config.recovery_cycles => {
-                self.state = DaemonState::Active
+                self.state = DaemonState::Active;
+                self.failsafe_exits += 1;
             }
             _ => {}
         }

@@ -107,8 +107,10 @@ fn waits_then_runs_then_fails_safe_and_recovers_after_a_run_of_good_cycles() {
         assert_eq!(out.state, DaemonState::Failsafe);
         assert_eq!(out.command, suspd::Command::ZERO_FORCE);
     }
+    assert_eq!(core.failsafe_exits(), 0);
     feed(&mut core, &chassis.set(0.05));
     assert_eq!(core.cycle(DT).state, DaemonState::Active);
+    assert_eq!(core.failsafe_exits(), 1);
 }
 
 #[test]

@@ -122,8 +122,14 @@ pub struct Summary {
     pub recorded: RecordedLatency,
     /// Missed deadlines.
     pub overruns: u64,
+    /// The most missed deadlines in a row.
+    #[serde(default)]
+    pub longest_overrun_streak: u64,
     /// Entries into failsafe.
     pub failsafe_entries: u64,
+    /// Recoveries from failsafe to ACTIVE.
+    #[serde(default)]
+    pub failsafe_exits: u64,
     /// Rejected frames and timeouts by kind.
     pub faults: std::collections::BTreeMap<String, u64>,
     /// Frames the receive thread dropped because the control thread lagged.
@@ -516,10 +522,11 @@ pub fn run(
             let arrival = out.fresh.then_some(set_mono_ns);
             if let Some(overrun) = schedule.advance(clock.now_ns(), arrival) {
                 // Missed: the periods that passed are skipped, not burst through.
-                stats.overruns += 1;
-                stats.skipped += overrun.skipped;
+                stats.overrun(overrun.skipped);
                 core.note_overrun();
                 let _ = telemetry_tx.try_send(Telemetry::Overrun(stats.overruns));
+            } else {
+                stats.on_time();
             }
         }
         if signals.reload.swap(false, Ordering::Relaxed) {
@@ -595,7 +602,9 @@ pub fn run(
             sensor_to_actuator: recorded(&stats.sensor_to_actuator),
         },
         overruns: stats.overruns,
+        longest_overrun_streak: stats.longest_overrun_streak,
         failsafe_entries: core.failsafe_entries(),
+        failsafe_exits: core.failsafe_exits(),
         faults,
         rx_dropped: dropped.load(Ordering::Relaxed),
         send_outages: send_outage.count(),

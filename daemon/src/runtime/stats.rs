@@ -33,6 +33,10 @@ pub struct LoopStats {
     pub overruns: u64,
     /// Cycles skipped to catch up after overruns.
     pub skipped: u64,
+    /// Overruns in a row so far (a cycle on time ends the streak).
+    pub overrun_streak: u64,
+    /// The most overruns in a row.
+    pub longest_overrun_streak: u64,
 }
 
 /// The largest value kept, ns: longer waits are recorded as 1 s.
@@ -60,7 +64,22 @@ impl LoopStats {
             },
             overruns: 0,
             skipped: 0,
+            overrun_streak: 0,
+            longest_overrun_streak: 0,
         })
+    }
+
+    /// A cycle that missed its deadline, `skipped` periods to catch up.
+    pub fn overrun(&mut self, skipped: u64) {
+        self.overruns += 1;
+        self.skipped += skipped;
+        self.overrun_streak += 1;
+        self.longest_overrun_streak = self.longest_overrun_streak.max(self.overrun_streak);
+    }
+
+    /// A cycle that kept its deadline: a streak of overruns ends.
+    pub fn on_time(&mut self) {
+        self.overrun_streak = 0;
     }
 }
 
@@ -176,6 +195,22 @@ pub fn merged<'a>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_longest_streak_of_overruns_is_kept_and_a_cycle_on_time_ends_a_streak() {
+        let mut stats = LoopStats::new().expect("bounds are valid");
+        for on_time in [false, false, true, false, false, false, true, false] {
+            if on_time {
+                stats.on_time();
+            } else {
+                stats.overrun(2);
+            }
+        }
+        assert_eq!(stats.overruns, 6);
+        assert_eq!(stats.skipped, 12);
+        assert_eq!(stats.longest_overrun_streak, 3);
+        assert_eq!(stats.overrun_streak, 1);
+    }
 
     #[test]
     fn runs_merged_from_their_buckets_give_the_percentiles_of_one_run_over_all_samples() {

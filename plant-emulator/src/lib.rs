@@ -23,6 +23,7 @@ pub mod sensors;
 pub mod sim;
 pub mod states_csv;
 mod statics;
+pub mod whole_lines;
 pub mod wire_faults;
 pub mod wk;
 

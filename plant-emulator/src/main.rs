@@ -121,7 +121,7 @@ enum Command {
         sensor_fault: Vec<plant_emulator::sensor_faults::SensorFault>,
         /// Real time only: a fault on the wire, KIND@START[+DURATION][:ARG[:ARG]]
         /// (repeatable), on the measurement set of every cycle while it lasts: drop[:FRAME],
-        /// bad-crc, stuck-counter, counter-jump (once), out-of-range, wrong-length,
+        /// bad-crc, stuck-counter, counter-jump (once a fault), out-of-range, wrong-length,
         /// flood[:FRAMES_PER_S] (unknown id 0x7AB, default 7400/s), delay:MS[:EVERY_MS],
         /// burst[:N] (N sets at once, default 2), duplicate. Times in simulated seconds.
         #[arg(long, value_name = "FAULT", conflicts_with = "lockstep")]

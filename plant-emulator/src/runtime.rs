@@ -16,6 +16,7 @@ use crate::frames::CommandVerdict;
 use crate::metrics::Metrics;
 use crate::node::PlantNode;
 use crate::states_csv::{self, StateRow};
+use crate::whole_lines::WholeLines;
 use crate::wire_faults::{Delivery, WireFault, WirePlan};
 
 /// How a run is set up.
@@ -144,13 +145,16 @@ pub struct WatchdogEvent {
     pub last_command: f64,
     /// Trip, s.
     pub tripped: f64,
+    /// The largest actuator force at the trip, N.
+    #[serde(default)]
+    pub force_at_trip_n: f64,
     /// Every force below 1 % of its value at the trip, s.
     pub below_one_percent: Option<f64>,
 }
 
 /// The frame log, candump `-L` lines.
 struct CanLog {
-    out: Option<std::io::BufWriter<std::fs::File>>,
+    out: Option<WholeLines>,
     iface: String,
 }
 
@@ -220,10 +224,9 @@ fn lock_memory() {
     }
 }
 
-fn create(dir: &Path, name: &str) -> Result<std::io::BufWriter<std::fs::File>, RunError> {
+fn create(dir: &Path, name: &str) -> Result<WholeLines, RunError> {
     let path = dir.join(name);
-    let file = std::fs::File::create(&path).map_err(write_error(&path))?;
-    Ok(std::io::BufWriter::new(file))
+    WholeLines::create(&path).map_err(write_error(&path))
 }
 
 /// Set written to command received, ns, three significant digits.
@@ -457,6 +460,7 @@ pub fn run(
                 events.push(WatchdogEvent {
                     last_command: last,
                     tripped: t,
+                    force_at_trip_n: peak,
                     below_one_percent: None,
                 });
                 decaying = Some((events.len() - 1, peak));
@@ -478,6 +482,18 @@ pub fn run(
         }
         if let Some(csv) = csv.as_mut() {
             csv.serialize(StateRow::of(node.sim()))?;
+        }
+        // At the cycle's end both files take whole lines, none older than FLUSH_EVERY: a
+        // killed emulator leaves them valid up to its last 100 ms.
+        if let (Some(out), Some(dir)) = (log.out.as_mut(), &config.out) {
+            if out.due() {
+                out.flush().map_err(write_error(&dir.join("can.log")))?;
+            }
+        }
+        if let (Some(csv), Some(dir)) = (csv.as_mut(), &config.out) {
+            if csv.get_ref().due() {
+                csv.flush().map_err(write_error(&dir.join("states.csv")))?;
+            }
         }
     }
     let status = node.status_frame(true);

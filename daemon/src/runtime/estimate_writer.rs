@@ -5,8 +5,9 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
 
-use crossbeam_channel::Receiver;
+use crossbeam_channel::{Receiver, RecvTimeoutError};
 use serde::{Deserialize, Serialize};
 
 use crate::estimate_log::{EstimateRow, EstimateSink, STATE_COLUMNS};
@@ -74,15 +75,35 @@ impl EstimateWriter {
     }
 }
 
+/// How old the file's last row may be while suspd runs: rows go out whole (one write each,
+/// which a `BufWriter` never splits) and at least this often, so a killed suspd leaves a
+/// log of complete rows.
+pub const FLUSH_EVERY: Duration = Duration::from_millis(100);
+
 fn write_rows(mut out: BufWriter<File>, rows: Receiver<EstimateRow>) -> std::io::Result<u64> {
+    use std::fmt::Write as _;
     let mut written = 0;
-    for row in rows {
-        write!(out, "{},{}", row.step, row.status.as_str())?;
-        for x in row.state {
-            write!(out, ",{x}")?;
+    let mut line = String::with_capacity(512);
+    let mut flushed_at = Instant::now();
+    loop {
+        match rows.recv_timeout(FLUSH_EVERY.saturating_sub(flushed_at.elapsed())) {
+            Ok(row) => {
+                line.clear();
+                let _ = write!(line, "{},{}", row.step, row.status.as_str());
+                for x in row.state {
+                    let _ = write!(line, ",{x}");
+                }
+                line.push('\n');
+                out.write_all(line.as_bytes())?;
+                written += 1;
+            }
+            Err(RecvTimeoutError::Timeout) => {}
+            Err(RecvTimeoutError::Disconnected) => break,
         }
-        writeln!(out)?;
-        written += 1;
+        if flushed_at.elapsed() >= FLUSH_EVERY {
+            out.flush()?;
+            flushed_at = Instant::now();
+        }
     }
     out.flush()?;
     Ok(written)

@@ -219,12 +219,23 @@ pub(crate) fn log_file(dir: &Path, name: &str) -> Result<std::fs::File> {
         .map_err(io(format!("cannot create {}", dir.join(name).display())))
 }
 
+/// Both processes while a run goes on, as `run`'s `progress` sees them.
+#[derive(Debug, Clone, Copy)]
+pub struct Running {
+    /// Since the emulator started, s.
+    pub elapsed_s: f64,
+    /// suspd's process id.
+    pub suspd_pid: u32,
+    /// The emulator's process id.
+    pub emulator_pid: u32,
+}
+
 /// Runs both processes on the bus `choose_bus` picked and writes `report.json`; `progress`
-/// sees elapsed seconds.
+/// is called every 20 ms while they run.
 pub fn run(
     spec: &HilRun,
     bus: (String, String, String),
-    mut progress: impl FnMut(f64),
+    mut progress: impl FnMut(&Running),
 ) -> Result<Report> {
     std::fs::create_dir_all(&spec.out)
         .map_err(io(format!("cannot create {}", spec.out.display())))?;
@@ -323,7 +334,11 @@ pub fn run(
         {
             break status;
         }
-        progress(started.elapsed().as_secs_f64());
+        progress(&Running {
+            elapsed_s: started.elapsed().as_secs_f64(),
+            suspd_pid: suspd.id(),
+            emulator_pid: emulator.id(),
+        });
         std::thread::sleep(Duration::from_millis(20));
     };
     kill_term(&suspd);

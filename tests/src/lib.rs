@@ -11,6 +11,7 @@
 //! - [`progress`]: progress on stderr, a bar on a terminal and sparse lines in a pipe.
 //! - [`validation`]: `hil validation`: Table I's laws on every validation case.
 //! - [`tune`]: `hil tune`: gains searched on the training set, sharded and merged.
+//! - [`soak`]: `hil soak`: a long run on a random road with random wire faults, memory watched.
 //! - `bus-peer`: sends, receives or echoes numbered frames on any bus, printing a JSON
 //!   summary; the cross-process transport tests and the frame-latency anchor use it.
 //! - `echo-peer`: answers each STATE set with a command at once, in suspd's place: the
@@ -36,6 +37,7 @@ pub mod progress;
 pub mod realtime;
 pub mod report;
 pub mod scatter_plot;
+pub mod soak;
 pub mod tools;
 pub mod tune;
 pub mod validation;

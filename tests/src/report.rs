@@ -91,6 +91,12 @@ pub struct Faults {
     pub overruns: u64,
     /// suspd's failsafe entries on the road.
     pub failsafe_entries: u64,
+    /// suspd's recoveries from failsafe (each after its recovery run), over its whole run.
+    #[serde(default)]
+    pub failsafe_exits: u64,
+    /// The most overruns in a row, over suspd's whole run.
+    #[serde(default)]
+    pub longest_overrun_streak: u64,
     /// What arming saw; `None` in lockstep, which does not arm.
     pub before_the_road: Option<BeforeTheRoad>,
     /// suspd's rejections and timeouts by kind, over its whole run.
@@ -104,6 +110,10 @@ pub struct Faults {
     /// Wire faults the emulator injected (`--inject`), as given; what suspd made of them is
     /// in `rejected_by_kind`.
     pub injected: Vec<String>,
+    /// Per injected fault: the frames it spoilt, sent or dropped (for `delay` and `burst`,
+    /// the sets it held back), as the emulator counted them.
+    #[serde(default)]
+    pub injected_affected: Vec<u64>,
 }
 
 /// Start-up, before the road.
@@ -155,6 +165,8 @@ impl Report {
             faults: Faults {
                 overruns: suspd.overruns.saturating_sub(overruns_before),
                 failsafe_entries: suspd.failsafe_entries.saturating_sub(failsafe_before),
+                failsafe_exits: suspd.failsafe_exits,
+                longest_overrun_streak: suspd.longest_overrun_streak,
                 before_the_road: armed.map(|a| BeforeTheRoad {
                     armed_after_s: a.waited_s,
                     overruns: a.controller_overruns,
@@ -165,6 +177,7 @@ impl Report {
                 watchdog_trips_s: emulator.watchdog_trips,
                 realtime_warnings: suspd.realtime_warnings,
                 injected: emulator.injected,
+                injected_affected: emulator.injected_affected,
             },
             realtime: Realtime {
                 plan: spec.realtime.clone(),

@@ -59,6 +59,35 @@ enum Command {
     /// against the paper's reductions and passive's road holding; writes DIR/validation.md
     /// and DIR/validation.json.
     Validation(ValidationArgs),
+    /// A long real-time run (the sensor path) on a random ISO 8608 road with random wire
+    /// faults from `hil run --inject`'s kinds, both processes' RSS sampled once a second;
+    /// writes DIR/soak.json (the schedule, each suspd counter against the frames its faults
+    /// touched, failsafe entries and exits, overruns, watchdog trips, RSS) and DIR/rss.svg
+    /// beside `hil run`'s files. Fails when a fault went uncounted, RSS grew 1 MB after
+    /// warm-up, or more than two overruns came in a row.
+    Soak(SoakArgs),
+}
+
+#[derive(clap::Args, Debug)]
+struct SoakArgs {
+    /// Length of the road, s.
+    #[arg(long, default_value_t = 1800.0)]
+    duration: f64,
+    /// Seed of the road and of the fault schedule.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Control law.
+    #[arg(long, default_value = "anfsmc-eq")]
+    controller: LawName,
+    /// vcan0, can0, udp (loopback) or udp:LOCAL,PEER for suspd's side; default: vcan0 if up, else udp.
+    #[arg(long)]
+    bus: Option<String>,
+    /// Output directory.
+    #[arg(long, default_value = "out/soak")]
+    out: PathBuf,
+    /// Run both processes at the default scheduler.
+    #[arg(long)]
+    no_rt: bool,
 }
 
 #[derive(clap::Args, Debug)]
@@ -490,7 +519,8 @@ fn hil_run(args: &RunArgs) -> Result<()> {
         eprintln!("hil: CPU hog: stress-ng on every core at the default scheduler");
     }
     let mut progress = Progress::on_stderr();
-    let report = hil::hil_run::run(&spec, bus, |elapsed| {
+    let report = hil::hil_run::run(&spec, bus, |running| {
+        let elapsed = running.elapsed_s;
         if !args.lockstep && duration > 0.0 {
             progress.update(
                 &format!("{elapsed:.1} s of {duration:.0} s"),
@@ -826,6 +856,77 @@ fn tune(args: &TuneArgs) -> Result<()> {
     Ok(())
 }
 
+fn soak(args: &SoakArgs) -> Result<()> {
+    if !(args.duration.is_finite() && args.duration >= 10.0) {
+        anyhow::bail!(
+            "--duration {}: a soak needs at least 10 s of road",
+            args.duration
+        );
+    }
+    let spec = hil::soak::SoakSpec {
+        duration_s: args.duration,
+        seed: args.seed,
+        controller: args.controller.as_str().to_string(),
+        bus: args.bus.clone(),
+        out: args.out.clone(),
+        bin_dir: hil::hil_run::sibling_binaries()?,
+        realtime: if args.no_rt {
+            RealtimePlan::off("--no-rt")
+        } else {
+            RealtimePlan::where_permitted()
+        },
+    };
+    let plan = hil::soak::plan(args.duration, args.seed);
+    eprintln!(
+        "hil: soak of {:.0} s on {} at {} m/s, {} wire faults, into `{}`",
+        args.duration,
+        plan.road,
+        plan.speed,
+        plan.faults.len(),
+        args.out.display()
+    );
+    eprintln!("hil: {}", spec.realtime.note);
+    let mut progress = Progress::on_stderr();
+    let soak = hil::soak::soak(&spec, |elapsed| {
+        progress.update(
+            &format!("{elapsed:.0} s of {:.0} s", args.duration),
+            elapsed / args.duration,
+        )
+    })?;
+    progress.finish();
+    println!(
+        "failsafe: {} entries, {} exits; overruns: {} (at most {} in a row); watchdog trips: {}",
+        soak.failsafe_entries,
+        soak.failsafe_exits,
+        soak.overruns,
+        soak.longest_overrun_streak,
+        soak.watchdog_trips_s.len()
+    );
+    for c in &soak.counters {
+        println!(
+            "{}: counted {} (at least {}) for {} faults touching {} frames",
+            c.counter,
+            c.counted,
+            c.least,
+            c.faults.len(),
+            c.affected
+        );
+    }
+    println!(
+        "RSS growth after the {:.0} s warm-up: suspd {} kB, plant-emulator {} kB",
+        soak.warm_up_s, soak.suspd_rss_growth_kb, soak.emulator_rss_growth_kb
+    );
+    println!(
+        "wrote {}, {}",
+        args.out.join("soak.json").display(),
+        args.out.join("rss.svg").display()
+    );
+    if !soak.failures.is_empty() {
+        anyhow::bail!("the soak failed: {}", soak.failures.join("; "));
+    }
+    Ok(())
+}
+
 fn try_main() -> Result<()> {
     match Cli::parse().command {
         Command::Compare(args) => compare(&args),
@@ -835,6 +936,7 @@ fn try_main() -> Result<()> {
         Command::Adaptation(args) => adaptation(&args),
         Command::Pareto(args) => pareto(&args),
         Command::Validation(args) => validation(&args),
+        Command::Soak(args) => soak(&args),
     }
 }
 

@@ -27,6 +27,8 @@ mod latency_json;
 #[path = "util/sensor_faults.rs"]
 #[allow(dead_code)] // shared with `processes`, which starts suspd every way it offers
 mod sensor_faults;
+#[path = "util/unprivileged.rs"]
+mod unprivileged;
 
 /// suspd's rate in the VM's real-time tests: the emulated (TCG) VM runs some 25 times
 /// slower than the host, and a 500 Hz suspd there overran most cycles.
@@ -599,4 +601,17 @@ fn hil_latency_on_vcan0_writes_every_figure_of_every_stage() {
         Path::new(env!("CARGO_TARGET_TMPDIR")).join("vcan-latency"),
     );
     assert_eq!(json["bus"], "SocketCAN vcan0");
+}
+
+#[test]
+#[ignore = "needs a real vcan0: run through tests/vcan-harness (tests/run-all does)"]
+fn as_nobody_with_the_units_capabilities_suspd_runs_at_sched_fifo_on_vcan0_and_without_cap_sys_nice_warns(
+) {
+    // The STATE path: the sensor path's observer design takes long in the emulated VM, and
+    // privileges do not depend on it.
+    let rate = VM_REAL_TIME_RATE_HZ.to_string();
+    unprivileged::with_the_units_capabilities_fifo_and_without_sys_nice_a_warning(
+        "vcan0",
+        &["--measurements", "state", "--rate", &rate],
+    );
 }

@@ -21,6 +21,8 @@ const WRITE_TIMEOUT: Duration = Duration::from_millis(10);
 pub struct SocketCanTransport {
     socket: socketcan::CanSocket,
     iface: String,
+    /// As last set, for [`Transport::rebind`]; empty: everything.
+    filters: Vec<CanFilter>,
     stats: std::sync::Arc<Counters>,
 }
 
@@ -32,7 +34,8 @@ struct Counters {
 
 fn map_io(iface: &str, context: &str, e: io::Error) -> BusError {
     match e.raw_os_error() {
-        Some(libc::ENODEV) => BusError::NoSuchInterface {
+        // ENXIO: a send on a socket whose interface was deleted (it is bound to nothing).
+        Some(libc::ENODEV | libc::ENXIO) => BusError::NoSuchInterface {
             iface: iface.to_string(),
         },
         Some(libc::ENETDOWN) => BusError::LinkDown {
@@ -66,6 +69,7 @@ impl SocketCanTransport {
         Ok(Self {
             socket,
             iface: iface.to_string(),
+            filters: Vec::new(),
             stats: Default::default(),
         })
     }
@@ -174,6 +178,7 @@ impl Transport for SocketCanTransport {
     }
 
     fn set_filters(&mut self, filters: &[CanFilter]) -> Result<(), BusError> {
+        self.filters = filters.to_vec();
         let result = if filters.is_empty() {
             self.socket.set_filter_accept_all()
         } else {
@@ -195,8 +200,21 @@ impl Transport for SocketCanTransport {
         Ok(Box::new(Self {
             socket: socketcan::CanSocket::from(OwnedFd::from(dup)),
             iface: self.iface.clone(),
+            filters: self.filters.clone(),
             stats: std::sync::Arc::clone(&self.stats),
         }))
+    }
+
+    fn rebind(&mut self) -> Result<(), BusError> {
+        let addr = socketcan::CanAddr::from_iface(&self.iface)
+            .map_err(|e| map_io(&self.iface, "look up", e))?;
+        self.socket
+            .as_raw_socket()
+            .bind(&addr.into_sock_addr())
+            .map_err(|e| map_io(&self.iface, "bind", e))?;
+        // The kernel dropped the filters with the old interface.
+        let filters = std::mem::take(&mut self.filters);
+        self.set_filters(&filters)
     }
 
     fn stats(&self) -> TransportStats {

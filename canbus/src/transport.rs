@@ -119,6 +119,14 @@ pub trait Transport: Send {
     /// for a send thread). Only one handle should receive.
     fn try_clone(&self) -> Result<Box<dyn Transport>, BusError>;
 
+    /// Binds the endpoint to its interface again, by name, with its filters: an interface
+    /// deleted and created again (a new index) leaves a SocketCAN socket bound to nothing,
+    /// its clones too, since they share it. Fails while the interface is missing. Nothing
+    /// to do on other transports.
+    fn rebind(&mut self) -> Result<(), BusError> {
+        Ok(())
+    }
+
     /// Counters of this endpoint (shared by its clones).
     fn stats(&self) -> TransportStats;
 

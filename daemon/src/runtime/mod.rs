@@ -194,6 +194,8 @@ pub(crate) enum Telemetry {
     SensorTest(Change),
     /// The observer's speed now comes from here.
     Speed(SpeedSource),
+    /// The interface came back after it went away, and the socket is bound to it again.
+    Rebound,
 }
 
 /// Where the control thread takes its frames from.
@@ -280,6 +282,9 @@ fn telemetry_loop(events: Receiver<Telemetry>) {
                 id = format!("{id:#05x}"),
                 "STATE-group frames on the bus: this suspd reads the SENSOR group (start the emulator with --measurements sensor, or suspd with measurements = \"state\")"
             ),
+            Telemetry::Rebound => {
+                tracing::info!("the interface is back: bound to it again")
+            }
         }
     }
 }

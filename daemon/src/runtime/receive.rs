@@ -32,7 +32,22 @@ pub(crate) struct BusReader {
     outage: Outage,
     unread_group: FrameGroup,
     unread_group_seen: bool,
+    rebinding: Option<Rebinding>,
 }
+
+/// The interface went away (a SocketCAN socket is then bound to nothing, and its clone,
+/// the control thread's sender, with it): it is bound again by name, tried at once and
+/// then after waits that double up to [`REBIND_BACKOFF_CAP`].
+#[derive(Debug, Clone, Copy)]
+struct Rebinding {
+    next_try_ns: u64,
+    wait: Duration,
+}
+
+/// The first wait between attempts to bind to a missing interface again.
+const REBIND_BACKOFF_FIRST: Duration = Duration::from_millis(5);
+/// The longest.
+pub(crate) const REBIND_BACKOFF_CAP: Duration = Duration::from_millis(50);
 
 impl BusReader {
     /// A reader for a suspd that reads the `read` group (STATE or SENSOR).
@@ -51,6 +66,25 @@ impl BusReader {
                 FrameGroup::Sensor
             },
             unread_group_seen: false,
+            rebinding: None,
+        }
+    }
+
+    /// With the interface gone: one attempt to bind to it again, when due.
+    fn try_rebind(&mut self) {
+        let Some(r) = self.rebinding else { return };
+        let now = clock::monotonic_ns();
+        if now < r.next_try_ns {
+            return;
+        }
+        if self.rx.rebind().is_ok() {
+            self.rebinding = None;
+            let _ = self.telemetry.try_send(Telemetry::Rebound);
+        } else {
+            self.rebinding = Some(Rebinding {
+                next_try_ns: now + r.wait.as_nanos() as u64,
+                wait: (r.wait * 2).min(REBIND_BACKOFF_CAP),
+            });
         }
     }
 
@@ -58,7 +92,19 @@ impl BusReader {
     /// when it starts and when it ends; each is followed by a 10 ms pause, so a failed bus
     /// does not spin.
     pub(crate) fn next(&mut self, timeout: Duration) -> Option<Stamped> {
+        self.try_rebind();
+        // While rebinding, wake up in time for the next attempt.
+        let timeout = match self.rebinding {
+            Some(r) => timeout.min(r.wait),
+            None => timeout,
+        };
         let received = self.rx.recv_timeout(timeout);
+        if let Err(canbus::BusError::NoSuchInterface { .. }) = &received {
+            self.rebinding.get_or_insert(Rebinding {
+                next_try_ns: clock::monotonic_ns(),
+                wait: REBIND_BACKOFF_FIRST,
+            });
+        }
         // A timeout ends nothing: a link that went down reports it once, then is silent.
         let event = match &received {
             Ok(Some(_)) => self.outage.worked(clock::monotonic_ns()),

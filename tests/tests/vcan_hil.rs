@@ -237,6 +237,41 @@ fn vcan0_down_for_a_second_is_one_outage_in_the_log_and_no_counter_jump_when_it_
     assert!(lines("ERROR") <= 2, "errors: one per way at most\n{text}");
 }
 
+#[test]
+#[ignore = "needs a real vcan0: run through tests/vcan-harness (tests/run-all does)"]
+fn vcan0_deleted_and_recreated_mid_run_is_one_outage_and_suspd_binds_to_the_new_one() {
+    let log = Path::new(env!("CARGO_TARGET_TMPDIR")).join("vcan-recreated-suspd.log");
+    let rate = ["--rate".to_string(), VM_REAL_TIME_RATE_HZ.to_string()];
+    let daemon = sensor_faults::start_suspd_with(
+        "vcan0",
+        "anfsmc",
+        &rate,
+        Stdio::from(std::fs::File::create(&log).unwrap()),
+    );
+    let mut recreate = |up: bool| {
+        if up {
+            ip(&["link", "add", "dev", "vcan0", "type", "vcan"]);
+            set_vcan0(true);
+        } else {
+            ip(&["link", "del", "vcan0"]);
+        }
+    };
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        with_daemon_on_vcan0(daemon, |chassis| {
+            sensor_faults::link_down_and_up(chassis, &mut recreate, Duration::from_secs(1));
+        })
+    }));
+    restore_vcan0();
+    result.unwrap();
+    let text = std::fs::read_to_string(&log).unwrap();
+    let lines = |what: &str| text.lines().filter(|l| l.contains(what)).count();
+    eprintln!("{text}");
+    assert_eq!(lines("bound to it again"), 1, "{text}");
+    assert_eq!(lines("bus send failing"), 1, "{text}");
+    assert_eq!(lines("bus send working again"), 1, "{text}");
+    assert!(lines("ERROR") <= 2, "errors: one per way at most\n{text}");
+}
+
 fn ip(args: &[&str]) {
     let status = std::process::Command::new("ip")
         .args(args)

@@ -190,6 +190,39 @@ fn error_frames_arrive_as_faults() {
 
 #[test]
 #[ignore = "needs a real vcan0: run through tests/vcan-harness (tests/run-all does)"]
+fn a_socket_whose_interface_was_deleted_is_bound_again_with_its_filters_once_it_is_back() {
+    let (mut tx, mut rx) = (open(), open());
+    rx.set_filters(&[CanFilter::standard(0x127)]).unwrap();
+    let mut rx_clone = rx.try_clone().unwrap();
+    ip(&["link", "del", IFACE]);
+    let gone = tx.send(&frame(0x127, &[1]));
+    let read = rx.recv_timeout(Duration::from_millis(20));
+    let early = rx.rebind();
+    ip(&["link", "add", "dev", IFACE, "type", "vcan"]);
+    ip(&["link", "set", "up", IFACE]);
+    assert!(
+        matches!(gone, Err(BusError::NoSuchInterface { ref iface }) if iface == IFACE),
+        "send with the interface gone: {gone:?}"
+    );
+    assert!(
+        matches!(read, Err(BusError::NoSuchInterface { .. })),
+        "the receiver hears the interface go: {read:?}"
+    );
+    assert!(early.is_err(), "bound to a missing interface: {early:?}");
+    tx.rebind().unwrap();
+    rx.rebind().unwrap();
+    // The filter holds again: 0x128 is not received, 0x127 is, by the clone too (one socket).
+    tx.send(&frame(0x128, &[2])).unwrap();
+    tx.send(&frame(0x127, &[3])).unwrap();
+    let r = rx_clone
+        .recv_timeout(WAIT)
+        .unwrap()
+        .and_then(|r| r.frame().copied());
+    assert_eq!(r, Some(frame(0x127, &[3])));
+}
+
+#[test]
+#[ignore = "needs a real vcan0: run through tests/vcan-harness (tests/run-all does)"]
 fn a_write_on_a_downed_link_is_a_typed_error_and_recovers() {
     let (mut tx, mut rx) = (open(), open());
     rx.set_filters(&[CanFilter::standard(0x126)]).unwrap();

@@ -353,8 +353,8 @@ pub fn frame_triggered_silence_means_failsafe_on_suspds_own_clock(bus: &mut dyn 
     );
 }
 
-/// The link goes down for `span` (`set_link(false)`) and comes back (`set_link(true)`), the
-/// chassis silent meanwhile: suspd is ACTIVE again after its recovery run, and every corner
+/// The link goes down (or the interface away) for `span` (`set_link(false)`) and comes back
+/// (`set_link(true)`), the chassis silent meanwhile: suspd is ACTIVE again after its recovery run, and every corner
 /// command heard carries the counter after the one before it (none was counted for a frame
 /// the bus refused). Returns the heartbeat states heard after the link came back.
 pub fn link_down_and_up(
@@ -367,8 +367,10 @@ pub fn link_down_and_up(
     set_link(false);
     std::thread::sleep(span);
     set_link(true);
-    // The socket reports the link's going down once, on its next read.
+    // The socket reports the link's going down (or the interface's going away) once, on
+    // its next read; an interface created again needs binding again.
     let _ = chassis.bus.recv_timeout(Duration::ZERO);
+    chassis.bus.rebind().unwrap();
     let (after, _) = chassis.resume_until_active();
     eprintln!("link back: active again after {after:?}");
     chassis.fall_silent(Duration::from_millis(50));

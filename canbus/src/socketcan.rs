@@ -212,6 +212,9 @@ impl Transport for SocketCanTransport {
             .as_raw_socket()
             .bind(&addr.into_sock_addr())
             .map_err(|e| map_io(&self.iface, "bind", e))?;
+        // The interface's going away is still pending on the socket (ENODEV) and would fail
+        // its next write: it is told already.
+        let _ = self.socket.as_raw_socket().take_error();
         // The kernel dropped the filters with the old interface.
         let filters = std::mem::take(&mut self.filters);
         self.set_filters(&filters)

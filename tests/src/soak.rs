@@ -251,16 +251,18 @@ pub fn soak(spec: &SoakSpec, mut progress: impl FnMut(f64)) -> Result<SoakReport
         suspd_config: None,
     };
     let mut rss = Vec::new();
-    let mut next_sample = Instant::now();
+    // From the emulator's start, as `elapsed_s` (suspd's start-up comes before it).
+    let mut next_sample: Option<Instant> = None;
     let report = hil_run::run(
         &run_spec,
         hil_run::choose_bus(spec.bus.as_deref())?,
         |running: &Running| {
             progress(running.elapsed_s);
-            if Instant::now() < next_sample {
+            let due = next_sample.get_or_insert_with(Instant::now);
+            if Instant::now() < *due {
                 return;
             }
-            next_sample += std::time::Duration::from_secs(1);
+            *due += std::time::Duration::from_secs(1);
             if let (Some(suspd_kb), Some(emulator_kb)) =
                 (rss_kb(running.suspd_pid), rss_kb(running.emulator_pid))
             {

@@ -354,29 +354,30 @@ fn counted(report: &serde_json::Value, kind: &str) -> u64 {
     report["faults"]["rejected_by_kind"][kind].as_u64().unwrap()
 }
 
-/// No estimate of a set the fault spoilt (steps `spoilt`, 500 a second of road) took that
-/// set in: each was predicted through, or failsafe's, so no command came from it.
-fn no_estimate_took_a_spoilt_set(name: &str, spoilt: std::ops::RangeInclusive<u64>) {
+/// No estimate of a set the fault spoilt (from step `spoilt_from`, 500 a second of road)
+/// took that set in, so no command came from one: the filter predicts through the first two, then
+/// waits (failsafe, zero force, no row) for a whole valid set. The log ran before the fault
+/// and takes sets again after it, so the window is not empty by accident.
+fn no_estimate_took_a_spoilt_set(name: &str, report: &serde_json::Value, spoilt_from: u64) {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("inject-{name}"));
-    let rows: Vec<(u64, String)> = estimate_statuses(&dir, *spoilt.start())
-        .into_iter()
-        .filter(|(k, _)| spoilt.contains(k))
-        .collect();
-    let updated: Vec<&(u64, String)> = rows.iter().filter(|(_, s)| s == "updated").collect();
-    eprintln!(
-        "{name}: {} estimates of spoilt sets, none taking one",
-        rows.len()
+    // The fault starts at step 500 (t = 1 s); the emulator says how many sets it touched.
+    let touched = report["faults"]["injected_affected"][0].as_u64().unwrap();
+    let (first, last) = (spoilt_from, 500 + touched - 1);
+    let spoilt = first..=last;
+    let rows = estimate_statuses(&dir, first - 50);
+    let updated = |range: &dyn Fn(u64) -> bool| {
+        rows.iter()
+            .filter(|(k, s)| range(*k) && s == "updated")
+            .count()
+    };
+    let (before, inside, after) = (
+        updated(&|k| k < first),
+        updated(&|k| spoilt.contains(&k)),
+        updated(&|k| k > last),
     );
-    // The filter runs on in failsafe (predicting), so the window is never empty.
-    assert!(
-        rows.len() >= 40,
-        "{name}: {} estimates in {spoilt:?}",
-        rows.len()
-    );
-    assert!(
-        updated.is_empty(),
-        "{name}: estimates that took a spoilt set: {updated:?}"
-    );
+    eprintln!("{name}: sets taken: {before} in the 50 before, {inside} spoilt, {after} after");
+    assert!(before >= 45 && after >= 100, "{name}: the log did not run");
+    assert_eq!(inside, 0, "{name}: estimates that took a spoilt set");
 }
 
 #[test]
@@ -392,8 +393,7 @@ fn each_wire_fault_injected_over_udp_is_counted_as_its_kind() {
         let report = run_with_injected(kind, &format!("{kind}@1+0.1"));
         let n = counted(&report, counted_as);
         assert!(fifty.contains(&n), "{kind}: {counted_as} {n}");
-        // Steps 500-549 (and 550 should the interval's end round up) lost their first frame.
-        no_estimate_took_a_spoilt_set(kind, 500..=550);
+        no_estimate_took_a_spoilt_set(kind, &report, 500);
         // The 100 ms gap is a failsafe and its recovery run, not a flagged sensor (the
         // timing is `sensor_path`'s test, in lockstep).
         assert_eq!(counted(&report, "SensorFlagged"), 0, "{kind}");
@@ -403,7 +403,7 @@ fn each_wire_fault_injected_over_udp_is_counted_as_its_kind() {
     let n = counted(&report, "CounterRepeat");
     assert!((45..=51).contains(&n), "stuck-counter: CounterRepeat {n}");
     // The first frame of the interval is still in sequence; the rest repeat its counter.
-    no_estimate_took_a_spoilt_set("stuck-counter", 501..=550);
+    no_estimate_took_a_spoilt_set("stuck-counter", &report, 501);
     // Each frame of 50 sets twice: the copies repeat their counters.
     let report = run_with_injected("duplicate", "duplicate@1+0.1");
     let n = counted(&report, "CounterRepeat");
@@ -418,7 +418,7 @@ fn each_wire_fault_injected_over_udp_is_counted_as_its_kind() {
     // sets are incomplete, then failsafe.
     let report = run_with_injected("drop", "drop@1+0.1:2");
     assert!(counted(&report, "SensorTimeout") >= 40);
-    no_estimate_took_a_spoilt_set("drop", 500..=550);
+    no_estimate_took_a_spoilt_set("drop", &report, 500);
     assert!(report["faults"]["failsafe_entries"].as_u64().unwrap() >= 1);
 }
 

@@ -223,7 +223,12 @@ fn vcan0_down_for_a_second_is_one_outage_in_the_log_and_no_counter_jump_when_it_
     );
     let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         with_daemon_on_vcan0(daemon, |chassis| {
-            sensor_faults::link_down_and_up(chassis, &mut set_vcan0, Duration::from_secs(1));
+            sensor_faults::link_down_and_up(
+                chassis,
+                &mut |up, _| set_vcan0(up),
+                Duration::from_secs(1),
+                false,
+            );
         })
     }));
     // Up again whatever happened, for the tests after this one.
@@ -248,9 +253,10 @@ fn vcan0_deleted_and_recreated_mid_run_is_one_outage_and_suspd_binds_to_the_new_
         &rate,
         Stdio::from(std::fs::File::create(&log).unwrap()),
     );
-    let mut recreate = |up: bool| {
+    let mut recreate = |up: bool, chassis: &mut dyn canbus::Transport| {
         if up {
             ip(&["link", "add", "dev", "vcan0", "type", "vcan"]);
+            chassis.rebind().unwrap();
             set_vcan0(true);
         } else {
             ip(&["link", "del", "vcan0"]);
@@ -258,7 +264,7 @@ fn vcan0_deleted_and_recreated_mid_run_is_one_outage_and_suspd_binds_to_the_new_
     };
     let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         with_daemon_on_vcan0(daemon, |chassis| {
-            sensor_faults::link_down_and_up(chassis, &mut recreate, Duration::from_secs(1));
+            sensor_faults::link_down_and_up(chassis, &mut recreate, Duration::from_secs(1), true);
         })
     }));
     restore_vcan0();

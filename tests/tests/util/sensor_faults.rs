@@ -359,18 +359,20 @@ pub fn frame_triggered_silence_means_failsafe_on_suspds_own_clock(bus: &mut dyn 
 /// the bus refused). Returns the heartbeat states heard after the link came back.
 pub fn link_down_and_up(
     bus: &mut dyn Transport,
-    set_link: &mut dyn FnMut(bool),
+    set_link: &mut dyn FnMut(bool, &mut dyn Transport),
     span: Duration,
+    lost_in_flight: bool,
 ) -> Vec<SuspdState> {
     let mut chassis = Chassis::until_active(bus);
     chassis.fall_silent(Duration::from_millis(50));
-    set_link(false);
+    set_link(false, &mut *chassis.bus);
     std::thread::sleep(span);
-    set_link(true);
+    // `set_link(true)` gets the chassis's bus: an interface created again needs binding
+    // again before it is up, or the chassis misses suspd's first commands on it.
+    set_link(true, &mut *chassis.bus);
     // The socket reports the link's going down (or the interface's going away) once, on
-    // its next read; an interface created again needs binding again.
+    // its next read.
     let _ = chassis.bus.recv_timeout(Duration::ZERO);
-    chassis.bus.rebind().unwrap();
     let (after, _) = chassis.resume_until_active();
     eprintln!("link back: active again after {after:?}");
     chassis.fall_silent(Duration::from_millis(50));
@@ -380,10 +382,16 @@ pub fn link_down_and_up(
         "{} corner commands heard",
         steps.len() + 1
     );
+    // A frame the kernel took just as the interface was deleted is lost with it: at most
+    // one step of 2 then (`lost_in_flight`), which the actuators' E2E accepts (max delta 2).
+    let gaps: Vec<&u8> = steps.iter().filter(|s| **s != 1).collect();
+    let allowed = match lost_in_flight {
+        true => gaps.len() <= 1 && gaps.iter().all(|s| **s == 2),
+        false => gaps.is_empty(),
+    };
     assert!(
-        steps.iter().all(|s| *s == 1),
-        "corner command counter steps other than 1: {:?}",
-        steps.iter().filter(|s| **s != 1).collect::<Vec<_>>()
+        allowed,
+        "corner command counter steps other than 1: {gaps:?}"
     );
     chassis.heard.states.clone()
 }

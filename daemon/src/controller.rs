@@ -445,7 +445,12 @@ impl ControllerCore {
             self.good_run = self.good_run.saturating_add(1);
         } else {
             self.stale_cycles = self.stale_cycles.saturating_add(1);
-            self.good_run = 0;
+            // A cycle or two without a set (sets late, or in pairs off a bridge) pause the
+            // recovery run; only what ACTIVE would call silence ends it. Reset at every
+            // stale cycle, a bus delivering pairs could never leave failsafe.
+            if self.stale_cycles >= self.config.sensor_timeout_cycles {
+                self.good_run = 0;
+            }
             if self.state != DaemonState::WaitingForSensors {
                 self.fault(FaultKind::SensorTimeout);
             }

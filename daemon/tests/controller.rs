@@ -114,6 +114,44 @@ fn waits_then_runs_then_fails_safe_and_recovers_after_a_run_of_good_cycles() {
 }
 
 #[test]
+fn sets_in_pairs_recover_from_failsafe_after_the_run_and_a_silence_starts_the_run_again() {
+    let config = CoreConfig {
+        sensor_timeout_cycles: 3,
+        recovery_cycles: 25,
+        ..CoreConfig::default()
+    };
+    let mut core = core(config);
+    let mut chassis = Chassis::new();
+    feed(&mut core, &chassis.set(0.01));
+    core.cycle(DT);
+    for _ in 0..3 {
+        core.cycle(DT);
+    }
+    assert_eq!(core.state(), DaemonState::Failsafe);
+    // Two sets every other cycle: 24 cycles with sets are not the run, the 25th is.
+    let pairs = |core: &mut ControllerCore, chassis: &mut Chassis, with_sets: u32| {
+        for _ in 0..with_sets {
+            assert_eq!(core.cycle(DT).state, DaemonState::Failsafe);
+            feed(core, &chassis.set(0.01));
+            feed(core, &chassis.set(0.01));
+            let state = core.cycle(DT).state;
+            if state == DaemonState::Active {
+                return true;
+            }
+        }
+        false
+    };
+    assert!(!pairs(&mut core, &mut chassis, 12));
+    // Three cycles without a set: silence, the run starts again.
+    for _ in 0..3 {
+        assert_eq!(core.cycle(DT).state, DaemonState::Failsafe);
+    }
+    assert!(!pairs(&mut core, &mut chassis, 24));
+    assert!(pairs(&mut core, &mut chassis, 1));
+    assert_eq!(core.failsafe_exits(), 1);
+}
+
+#[test]
 fn every_rejected_frame_is_counted_by_kind() {
     let mut core = core(CoreConfig::default());
     let mut chassis = Chassis::new();

@@ -50,53 +50,18 @@ const QUIET_S: f64 = 2.0;
 /// Road between one fault's end and the next one's start, s: at least the recovery run.
 const GAP_S: (f64, f64) = (1.0, 4.0);
 
-/// A fault kind of the schedule with its range of durations, s.
-struct Kind {
-    name: &'static str,
-    duration: (f64, f64),
-}
-
-const KINDS: [Kind; 10] = [
-    Kind {
-        name: "drop",
-        duration: (0.02, 0.3),
-    },
-    Kind {
-        name: "bad-crc",
-        duration: (0.02, 0.3),
-    },
-    Kind {
-        name: "stuck-counter",
-        duration: (0.02, 0.3),
-    },
-    Kind {
-        name: "counter-jump",
-        duration: (0.01, 0.01),
-    },
-    Kind {
-        name: "out-of-range",
-        duration: (0.02, 0.3),
-    },
-    Kind {
-        name: "wrong-length",
-        duration: (0.02, 0.3),
-    },
-    Kind {
-        name: "flood",
-        duration: (0.1, 1.0),
-    },
-    Kind {
-        name: "delay",
-        duration: (0.2, 1.0),
-    },
-    Kind {
-        name: "burst",
-        duration: (0.1, 0.5),
-    },
-    Kind {
-        name: "duplicate",
-        duration: (0.02, 0.2),
-    },
+/// The schedule's fault kinds, each with its range of durations, s.
+const KINDS: [(&str, (f64, f64)); 10] = [
+    ("drop", (0.02, 0.3)),
+    ("bad-crc", (0.02, 0.3)),
+    ("stuck-counter", (0.02, 0.3)),
+    ("counter-jump", (0.01, 0.01)),
+    ("out-of-range", (0.02, 0.3)),
+    ("wrong-length", (0.02, 0.3)),
+    ("flood", (0.1, 1.0)),
+    ("delay", (0.2, 1.0)),
+    ("burst", (0.1, 0.5)),
+    ("duplicate", (0.02, 0.2)),
 ];
 
 /// The road and fault schedule of a soak of `duration_s` with `seed`: faults of random
@@ -112,18 +77,19 @@ pub fn plan(duration_s: f64, seed: u64) -> Plan {
     let mut faults = Vec::new();
     let mut t = QUIET_S;
     loop {
-        let kind = &KINDS[(uniform((0.0, KINDS.len() as f64)) as usize).min(KINDS.len() - 1)];
-        let length = (uniform(kind.duration) * 100.0).round() / 100.0;
+        let (kind, durations) =
+            KINDS[(uniform((0.0, KINDS.len() as f64)) as usize).min(KINDS.len() - 1)];
+        let length = (uniform(durations) * 100.0).round() / 100.0;
         if t + length > duration_s - QUIET_S {
             break;
         }
-        let args = match kind.name {
+        let args = match kind {
             "drop" => format!(":{}", (uniform((0.0, 4.0)) as usize).min(3)),
             "delay" => format!(":{}:50", uniform((1.0, 10.0)).round()),
             "burst" => format!(":{}", if uniform((0.0, 1.0)) < 0.5 { 2 } else { 3 }),
             _ => String::new(),
         };
-        faults.push(format!("{}@{t:.2}+{length:.2}{args}", kind.name));
+        faults.push(format!("{kind}@{t:.2}+{length:.2}{args}"));
         t = ((t + length + uniform(GAP_S)) * 100.0).round() / 100.0;
     }
     Plan {
@@ -448,8 +414,8 @@ mod tests {
 
     #[test]
     fn every_kind_of_the_schedule_lands_in_a_counter() {
-        for kind in &KINDS {
-            let (counter, share, _) = counted_as(kind.name);
+        for (kind, _) in KINDS {
+            let (counter, share, _) = counted_as(kind);
             assert!(!counter.is_empty() && (0.0..=1.0).contains(&share));
         }
         assert_eq!(counted_as("bad-crc").0, "BadCrc");

@@ -25,6 +25,7 @@ pub mod echo;
 pub mod estimation;
 pub mod hil_run;
 pub mod histogram_plot;
+pub mod host_stalls;
 pub mod latency;
 pub mod latency_markdown;
 pub mod load;

@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 use plant_emulator::metrics::Metrics;
 use plant_emulator::runtime::{RoundTripFigures, RunSummary};
 use serde::{Deserialize, Serialize};
-use suspd::runtime::stats::{ComputeSplit, Percentiles};
+use suspd::runtime::stats::{ComputeSplit, OverrunStreak, Percentiles};
 
 use crate::hil_run::HilRun;
 use crate::realtime::RealtimePlan;
@@ -97,6 +97,12 @@ pub struct Faults {
     /// The most overruns in a row, over suspd's whole run.
     #[serde(default)]
     pub longest_overrun_streak: u64,
+    /// suspd's streaks of three or more overruns, CLOCK_MONOTONIC, over its whole run.
+    #[serde(default)]
+    pub long_overrun_streaks: Vec<OverrunStreak>,
+    /// Long streaks suspd had no room to keep.
+    #[serde(default)]
+    pub long_overrun_streaks_not_kept: u64,
     /// What arming saw; `None` in lockstep, which does not arm.
     pub before_the_road: Option<BeforeTheRoad>,
     /// suspd's rejections and timeouts by kind, over its whole run.
@@ -167,6 +173,8 @@ impl Report {
                 failsafe_entries: suspd.failsafe_entries.saturating_sub(failsafe_before),
                 failsafe_exits: suspd.failsafe_exits,
                 longest_overrun_streak: suspd.longest_overrun_streak,
+                long_overrun_streaks: suspd.long_overrun_streaks,
+                long_overrun_streaks_not_kept: suspd.long_overrun_streaks_not_kept,
                 before_the_road: armed.map(|a| BeforeTheRoad {
                     armed_after_s: a.waited_s,
                     overruns: a.controller_overruns,

@@ -1,6 +1,7 @@
 //! `hil soak`: a long real-time run on a random rough road with random wire faults, both
 //! processes' memory sampled throughout, and the checks a deployment needs to hold: every
-//! injected fault counted, no failed process, no memory growth, no run of overruns.
+//! injected fault counted, no failed process, no memory growth, no run of overruns that
+//! the host's stalls (measured beside the run, [`crate::host_stalls`]) do not explain.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -11,9 +12,11 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
 
 use crate::hil_run::{self, HilError, HilRun, Running};
+use crate::host_stalls::{StallProbe, StallRecord};
 use crate::plot::{line_plot, Series};
 use crate::realtime::RealtimePlan;
 use crate::report::Report;
+use suspd::runtime::stats::OverrunStreak;
 
 /// What `hil soak` runs.
 #[derive(Debug, Clone)]
@@ -167,6 +170,13 @@ pub struct SoakReport {
     pub longest_overrun_streak: u64,
     /// The car's actuator-watchdog trips, s into the road.
     pub watchdog_trips_s: Vec<f64>,
+    /// suspd's streaks of more than [`OVERRUN_STREAK_LIMIT`] overruns, each with the host
+    /// stall it coincided with, if any.
+    pub long_streaks: Vec<StreakVerdict>,
+    /// The host's stalls, measured beside the run.
+    pub host_stalls: StallRecord,
+    /// Time the host stalled, share of the run.
+    pub host_stalled_share: f64,
     /// RSS of both processes, once a second.
     pub rss: Vec<RssSample>,
     /// Samples before this are warm-up, s.
@@ -179,10 +189,28 @@ pub struct SoakReport {
     pub failures: Vec<String>,
 }
 
+/// A long streak of overruns and whether the host explains it.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct StreakVerdict {
+    /// When, s after the first sample of the stall probe.
+    pub at_s: f64,
+    /// Overruns in a row.
+    pub overruns: u64,
+    /// The longest host stall that overlapped it (or the period before it), ms; `None`:
+    /// no stall of the host did, so the streak is suspd's own.
+    pub host_stall_ms: Option<f64>,
+}
+
 /// RSS growth allowed after warm-up, kB.
 pub const RSS_GROWTH_LIMIT_KB: i64 = 1024;
-/// Overruns in a row allowed (the schedule injects no stalls of suspd).
+/// Overruns in a row allowed outside the host's stalls (the schedule injects no stalls of
+/// suspd).
 pub const OVERRUN_STREAK_LIMIT: u64 = 2;
+/// Share of the run the host may stall before a soak says nothing about suspd's timing.
+pub const HOST_STALL_LIMIT: f64 = 0.02;
+/// suspd's period at its default rate, ns: a stall in the period before a late cycle
+/// delays it too.
+const PERIOD_NS: u64 = 2_000_000;
 
 /// Resident set of a process, kB (`VmRSS`); `None` once it has gone.
 fn rss_kb(pid: u32) -> Option<u64> {
@@ -216,6 +244,9 @@ pub fn soak(spec: &SoakSpec, mut progress: impl FnMut(f64)) -> Result<SoakReport
         inject: plan.faults.clone(),
         suspd_config: None,
     };
+    let probe = StallProbe::start(&spec.realtime)
+        .map_err(hil_run::io("cannot start the host stall probe".to_string()))?;
+    let probe_started_ns = suspd::runtime::clock::monotonic_ns();
     let mut rss = Vec::new();
     // From the emulator's start, as `elapsed_s` (suspd's start-up comes before it).
     let mut next_sample: Option<Instant> = None;
@@ -239,8 +270,18 @@ pub fn soak(spec: &SoakSpec, mut progress: impl FnMut(f64)) -> Result<SoakReport
                 });
             }
         },
-    )?;
-    let soak = judge(spec, plan, &report, rss);
+    );
+    let host_stalls = probe.stop();
+    let soak = judge(
+        spec,
+        plan,
+        &report?,
+        rss,
+        Stalls {
+            record: host_stalls,
+            started_ns: probe_started_ns,
+        },
+    );
     let write = |name: &str, text: String| {
         let path = spec.out.join(name);
         std::fs::write(&path, text).map_err(hil_run::io(format!("cannot write {}", path.display())))
@@ -253,8 +294,42 @@ pub fn soak(spec: &SoakSpec, mut progress: impl FnMut(f64)) -> Result<SoakReport
     Ok(soak)
 }
 
+/// The host's stalls over a soak and when their probe started, CLOCK_MONOTONIC ns.
+struct Stalls {
+    record: StallRecord,
+    started_ns: u64,
+}
+
+/// Each of suspd's streaks over the limit, with the longest host stall in or just before it.
+fn attribute(streaks: &[OverrunStreak], stalls: &Stalls) -> Vec<StreakVerdict> {
+    streaks
+        .iter()
+        .filter(|streak| streak.overruns > OVERRUN_STREAK_LIMIT)
+        .map(|streak| {
+            let from = streak.began_ns.saturating_sub(PERIOD_NS);
+            StreakVerdict {
+                at_s: streak.began_ns.saturating_sub(stalls.started_ns) as f64 * 1e-9,
+                overruns: streak.overruns,
+                host_stall_ms: stalls
+                    .record
+                    .stalls
+                    .iter()
+                    .filter(|stall| stall.overlaps(from, streak.ended_ns))
+                    .map(|stall| stall.late_ns() as f64 * 1e-6)
+                    .reduce(f64::max),
+            }
+        })
+        .collect()
+}
+
 /// The checks of a finished soak.
-fn judge(spec: &SoakSpec, plan: Plan, report: &Report, rss: Vec<RssSample>) -> SoakReport {
+fn judge(
+    spec: &SoakSpec,
+    plan: Plan,
+    report: &Report,
+    rss: Vec<RssSample>,
+    stalls: Stalls,
+) -> SoakReport {
     let faults = &report.faults;
     let mut failures = Vec::new();
     let mut counters: Vec<CounterCheck> = Vec::new();
@@ -327,10 +402,26 @@ fn judge(spec: &SoakSpec, plan: Plan, report: &Report, rss: Vec<RssSample>) -> S
             failures.push(format!("{log}: {line}"));
         }
     }
-    if faults.longest_overrun_streak > OVERRUN_STREAK_LIMIT {
+    let long_streaks = attribute(&faults.long_overrun_streaks, &stalls);
+    for streak in long_streaks.iter().filter(|s| s.host_stall_ms.is_none()) {
         failures.push(format!(
-            "{} overruns in a row (limit {OVERRUN_STREAK_LIMIT})",
-            faults.longest_overrun_streak
+            "{} overruns in a row at {:.1} s with no stall of the host (limit {OVERRUN_STREAK_LIMIT})",
+            streak.overruns, streak.at_s
+        ));
+    }
+    if faults.long_overrun_streaks_not_kept > 0 {
+        failures.push(format!(
+            "{} more streaks of overruns than suspd keeps",
+            faults.long_overrun_streaks_not_kept
+        ));
+    }
+    let host_stalled_share = stalls.record.stalled_ns() as f64 * 1e-9 / spec.duration_s;
+    if host_stalled_share > HOST_STALL_LIMIT {
+        failures.push(format!(
+            "the host stalled {:.2} % of the run (longest {:.1} ms; limit {:.0} %): the timing says nothing of suspd",
+            host_stalled_share * 100.0,
+            stalls.record.longest_ns() as f64 * 1e-6,
+            HOST_STALL_LIMIT * 100.0
         ));
     }
     SoakReport {
@@ -342,6 +433,9 @@ fn judge(spec: &SoakSpec, plan: Plan, report: &Report, rss: Vec<RssSample>) -> S
         overruns: faults.overruns,
         longest_overrun_streak: faults.longest_overrun_streak,
         watchdog_trips_s: faults.watchdog_trips_s.clone(),
+        long_streaks,
+        host_stalls: stalls.record,
+        host_stalled_share,
         rss,
         warm_up_s,
         suspd_rss_growth_kb,
@@ -410,6 +504,55 @@ mod tests {
                 p.faults.iter().map(|f| kind_of(f)).collect();
             assert_eq!(kinds.len(), KINDS.len(), "{seed}: {kinds:?}");
         }
+    }
+
+    #[test]
+    fn a_long_streak_is_the_hosts_only_when_a_stall_falls_in_it_or_the_period_before() {
+        use crate::host_stalls::Stall;
+        let ms = 1_000_000;
+        let stalls = Stalls {
+            record: StallRecord {
+                cpus: vec![1],
+                fifo_priority: Some(90),
+                wake_ups: 1000,
+                stalls: vec![
+                    Stall {
+                        cpu: 1,
+                        due_ns: 100 * ms,
+                        woke_ns: 106 * ms,
+                    },
+                    Stall {
+                        cpu: 1,
+                        due_ns: 497 * ms,
+                        woke_ns: 499 * ms,
+                    },
+                ],
+            },
+            started_ns: 0,
+        };
+        let streak = |began: u64, ended: u64, overruns: u64| OverrunStreak {
+            began_ns: began * ms,
+            ended_ns: ended * ms,
+            overruns,
+        };
+        let verdicts = attribute(
+            &[
+                streak(104, 112, 4),
+                streak(200, 210, 5),
+                streak(300, 306, OVERRUN_STREAK_LIMIT),
+                streak(500, 508, 3),
+            ],
+            &stalls,
+        );
+        let found: Vec<(u64, u64, Option<f64>)> = verdicts
+            .iter()
+            .map(|v| ((v.at_s * 1e3).round() as u64, v.overruns, v.host_stall_ms))
+            .collect();
+        // At the limit: not judged. 500 ms: the stall ended 1 ms before, within a period.
+        assert_eq!(
+            found,
+            [(104, 4, Some(6.0)), (200, 5, None), (500, 3, Some(2.0))]
+        );
     }
 
     #[test]

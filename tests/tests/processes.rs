@@ -1283,6 +1283,13 @@ fn a_60_s_soak_over_udp_counts_every_injected_fault_with_no_panic_memory_growth_
         soak.longest_overrun_streak,
         soak.watchdog_trips_s
     );
+    eprintln!(
+        "host stalls over 1 ms: {} ({:.3} % of the run, longest {:.1} ms); streaks over the limit: {:?}",
+        soak.host_stalls.stalls.len(),
+        soak.host_stalled_share * 100.0,
+        soak.host_stalls.longest_ns() as f64 * 1e-6,
+        soak.long_streaks
+    );
     for c in &soak.counters {
         eprintln!(
             "{}: counted {} (at least {}) for {:?}",

@@ -45,8 +45,8 @@ use outage::{Direction, Outage, OutageEvent};
 use receive::{receive_loop, BusReader, Stamped};
 use schedule::{Clock, Monotonic, Schedule};
 use stats::{
-    log_bins, percentiles, record, recorded, ComputeSplit, LogBins, LoopStats, Percentiles,
-    Recorded,
+    log_bins, percentiles, record, recorded, ComputeSplit, LogBins, LoopStats, OverrunStreak,
+    Percentiles, Recorded,
 };
 
 /// Why the daemon could not run.
@@ -125,6 +125,12 @@ pub struct Summary {
     /// The most missed deadlines in a row.
     #[serde(default)]
     pub longest_overrun_streak: u64,
+    /// Streaks of three or more missed deadlines, CLOCK_MONOTONIC (the first 256).
+    #[serde(default)]
+    pub long_overrun_streaks: Vec<OverrunStreak>,
+    /// Long streaks past the first 256, counted only.
+    #[serde(default)]
+    pub long_overrun_streaks_not_kept: u64,
     /// Entries into failsafe.
     pub failsafe_entries: u64,
     /// Recoveries from failsafe to ACTIVE.
@@ -525,9 +531,10 @@ pub fn run(
         }
         if config.daemon.pacing == Pacing::FixedRate {
             let arrival = out.fresh.then_some(set_mono_ns);
-            if let Some(overrun) = schedule.advance(clock.now_ns(), arrival) {
+            let now = clock.now_ns();
+            if let Some(overrun) = schedule.advance(now, arrival) {
                 // Missed: the periods that passed are skipped, not burst through.
-                stats.overrun(overrun.skipped);
+                stats.overrun(overrun.skipped, cycle_start, now);
                 core.note_overrun();
                 let _ = telemetry_tx.try_send(Telemetry::Overrun(stats.overruns));
             } else {
@@ -548,6 +555,7 @@ pub fn run(
             );
         }
     }
+    stats.finish();
     let allocations = allocations_before
         .zip(alloc_count::thread_allocations())
         .map(|(before, after)| after - before);
@@ -608,6 +616,8 @@ pub fn run(
         },
         overruns: stats.overruns,
         longest_overrun_streak: stats.longest_overrun_streak,
+        long_overrun_streaks: stats.long_streaks.clone(),
+        long_overrun_streaks_not_kept: stats.long_streaks_not_kept,
         failsafe_entries: core.failsafe_entries(),
         failsafe_exits: core.failsafe_exits(),
         faults,

@@ -37,6 +37,32 @@ pub struct LoopStats {
     pub overrun_streak: u64,
     /// The most overruns in a row.
     pub longest_overrun_streak: u64,
+    /// Streaks of at least [`LONG_STREAK`] overruns with their times, the first
+    /// [`LONG_STREAKS_KEPT`] of a run.
+    pub long_streaks: Vec<OverrunStreak>,
+    /// Long streaks past the first [`LONG_STREAKS_KEPT`], counted only.
+    pub long_streaks_not_kept: u64,
+    /// The streak so far began with the cycle that started at this time.
+    streak_began_ns: u64,
+    /// The streak's last overrun was found at this time.
+    streak_last_ns: u64,
+}
+
+/// Overruns in a row from which a streak is kept with its times.
+pub const LONG_STREAK: u64 = 3;
+/// Long streaks kept per run (room reserved up front: recording never allocates).
+pub const LONG_STREAKS_KEPT: usize = 256;
+
+/// Overruns in a row, on CLOCK_MONOTONIC, so other processes' records of the same time
+/// (a stall of the host, say) can be set beside it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct OverrunStreak {
+    /// The first late cycle started, ns.
+    pub began_ns: u64,
+    /// The last late cycle found itself late, ns.
+    pub ended_ns: u64,
+    /// Cycles late in a row.
+    pub overruns: u64,
 }
 
 /// The largest value kept, ns: longer waits are recorded as 1 s.
@@ -66,19 +92,49 @@ impl LoopStats {
             skipped: 0,
             overrun_streak: 0,
             longest_overrun_streak: 0,
+            long_streaks: Vec::with_capacity(LONG_STREAKS_KEPT),
+            long_streaks_not_kept: 0,
+            streak_began_ns: 0,
+            streak_last_ns: 0,
         })
     }
 
-    /// A cycle that missed its deadline, `skipped` periods to catch up.
-    pub fn overrun(&mut self, skipped: u64) {
+    /// A cycle that started at `cycle_start_ns` and found at `now_ns` that it missed its
+    /// deadline, `skipped` periods to catch up.
+    pub fn overrun(&mut self, skipped: u64, cycle_start_ns: u64, now_ns: u64) {
         self.overruns += 1;
         self.skipped += skipped;
+        if self.overrun_streak == 0 {
+            self.streak_began_ns = cycle_start_ns;
+        }
+        self.streak_last_ns = now_ns;
         self.overrun_streak += 1;
         self.longest_overrun_streak = self.longest_overrun_streak.max(self.overrun_streak);
     }
 
     /// A cycle that kept its deadline: a streak of overruns ends.
     pub fn on_time(&mut self) {
+        self.end_streak();
+    }
+
+    /// The run is over: a streak still going ends with it.
+    pub fn finish(&mut self) {
+        self.end_streak();
+    }
+
+    fn end_streak(&mut self) {
+        if self.overrun_streak >= LONG_STREAK {
+            let streak = OverrunStreak {
+                began_ns: self.streak_began_ns,
+                ended_ns: self.streak_last_ns,
+                overruns: self.overrun_streak,
+            };
+            if self.long_streaks.len() < LONG_STREAKS_KEPT {
+                self.long_streaks.push(streak);
+            } else {
+                self.long_streaks_not_kept += 1;
+            }
+        }
         self.overrun_streak = 0;
     }
 }
@@ -199,17 +255,58 @@ mod tests {
     #[test]
     fn the_longest_streak_of_overruns_is_kept_and_a_cycle_on_time_ends_a_streak() {
         let mut stats = LoopStats::new().expect("bounds are valid");
-        for on_time in [false, false, true, false, false, false, true, false] {
+        for (cycle, on_time) in [false, false, true, false, false, false, true, false]
+            .into_iter()
+            .enumerate()
+        {
+            let start = cycle as u64 * 10;
             if on_time {
                 stats.on_time();
             } else {
-                stats.overrun(2);
+                stats.overrun(2, start, start + 7);
             }
         }
         assert_eq!(stats.overruns, 6);
         assert_eq!(stats.skipped, 12);
         assert_eq!(stats.longest_overrun_streak, 3);
         assert_eq!(stats.overrun_streak, 1);
+        // Cycles 3-5: the only streak of three; the two at the start are short.
+        assert_eq!(
+            stats.long_streaks,
+            [OverrunStreak {
+                began_ns: 30,
+                ended_ns: 57,
+                overruns: 3
+            }]
+        );
+    }
+
+    #[test]
+    fn a_long_streak_open_at_the_end_is_kept_and_past_the_room_kept_streaks_are_counted() {
+        let mut stats = LoopStats::new().expect("bounds are valid");
+        let room = stats.long_streaks.capacity();
+        for n in 0..LONG_STREAKS_KEPT as u64 + 2 {
+            for _ in 0..LONG_STREAK {
+                stats.overrun(0, n, n);
+            }
+            stats.on_time();
+        }
+        assert_eq!(stats.long_streaks.len(), LONG_STREAKS_KEPT);
+        assert_eq!(stats.long_streaks_not_kept, 2);
+        assert_eq!(stats.long_streaks.capacity(), room, "no allocation");
+        let mut open = LoopStats::new().expect("bounds are valid");
+        for n in 0..4 {
+            open.overrun(1, n * 10, n * 10 + 12);
+        }
+        open.finish();
+        assert_eq!(
+            open.long_streaks,
+            [OverrunStreak {
+                began_ns: 0,
+                ended_ns: 42,
+                overruns: 4
+            }]
+        );
     }
 
     #[test]

@@ -902,6 +902,19 @@ fn soak(args: &SoakArgs) -> Result<()> {
         soak.longest_overrun_streak,
         soak.watchdog_trips_s.len()
     );
+    let host = &soak.host_stalls;
+    println!(
+        "host stalls (a probe on CPU {:?} at {}): {} over 1 ms, {:.3} % of the run, longest {:.1} ms; streaks over {} overruns: {} with a host stall, {} without",
+        host.cpus,
+        host.fifo_priority
+            .map_or_else(|| "the default scheduler".to_string(), |p| format!("SCHED_FIFO {p}")),
+        host.stalls.len(),
+        soak.host_stalled_share * 100.0,
+        host.longest_ns() as f64 * 1e-6,
+        hil::soak::OVERRUN_STREAK_LIMIT,
+        soak.long_streaks.iter().filter(|s| s.host_stall_ms.is_some()).count(),
+        soak.long_streaks.iter().filter(|s| s.host_stall_ms.is_none()).count()
+    );
     for c in &soak.counters {
         println!(
             "{}: counted {} (at least {}) for {} faults touching {} frames",

@@ -24,6 +24,8 @@ mod can_receivers;
 mod foreign_frames;
 #[path = "util/latency_json.rs"]
 mod latency_json;
+#[path = "util/restarts.rs"]
+mod restarts;
 #[path = "util/sensor_faults.rs"]
 #[allow(dead_code)] // shared with `processes`, which starts suspd every way it offers
 mod sensor_faults;
@@ -276,6 +278,37 @@ fn vcan0_deleted_and_recreated_mid_run_is_one_outage_and_suspd_binds_to_the_new_
     assert_eq!(lines("bus send failing"), 1, "{text}");
     assert_eq!(lines("bus send working again"), 1, "{text}");
     assert!(lines("ERROR") <= 2, "errors: one per way at most\n{text}");
+}
+
+/// A fresh directory for a test's files.
+fn out_dir(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+#[test]
+#[ignore = "needs a real vcan0: run through tests/vcan-harness (tests/run-all does)"]
+fn a_killed_emulator_on_vcan0_leaves_whole_lines_and_a_restarted_one_is_taken_back() {
+    restarts::killed_emulator_is_taken_back_after_a_restart(&restarts::Bench {
+        bus: "vcan0",
+        rate_hz: VM_REAL_TIME_RATE_HZ,
+        dir: &out_dir("vcan-emulator-restart"),
+        other_trip_episodes: 0,
+    });
+}
+
+#[test]
+#[ignore = "needs a real vcan0: run through tests/vcan-harness (tests/run-all does)"]
+fn a_killed_suspd_on_vcan0_trips_the_watchdog_and_a_restarted_one_takes_control() {
+    // At 100 Hz two commands fit in the 20 ms timeout: a stall of the VM past 10 ms trips
+    // it besides the kill.
+    restarts::killed_suspd_trips_the_watchdog_and_a_restarted_one_takes_control(&restarts::Bench {
+        bus: "vcan0",
+        rate_hz: VM_REAL_TIME_RATE_HZ,
+        dir: &out_dir("vcan-sigkill"),
+        other_trip_episodes: 2,
+    });
 }
 
 fn ip(args: &[&str]) {

@@ -140,7 +140,11 @@ pub fn killed_emulator_is_taken_back_after_a_restart(bench: &Bench) {
         killed_at.saturating_sub(last)
     );
     assert!(killed_at.saturating_sub(last) < Duration::from_millis(100) + bench.period() * 10);
-    assert!(rows > 100, "{rows} rows of states.csv");
+    // Half a second's rows of the road, at least, before the kill.
+    assert!(
+        rows as f64 > 0.5 * bench.rate_hz,
+        "{rows} rows of states.csv"
+    );
 
     std::thread::sleep(Duration::from_millis(300));
     let mut second = start_emulator(bench, &emulator_bus, &plan, &second_dir, "1");
@@ -235,10 +239,12 @@ pub fn killed_suspd_trips_the_watchdog_and_a_restarted_one_takes_control(bench: 
         sensor_faults::start_suspd_with(&daemon_bus, "anfsmc", &extra, Stdio::null())
     };
     let mut daemon = start_daemon("killed.csv");
+    // Armed first, so the road's clock starts when suspd is in control: in the VM both
+    // take a good part of a second to start, and the kill would miss the bump.
     let mut emulator = Reaped::new(
         Command::new(sibling_binaries().unwrap().join("plant-emulator"))
             .args(["run", "--bus", &emulator_bus, "--road", "paper-bumps"])
-            .args(["--duration", "6"])
+            .args(["--duration", "120", "--arm-timeout", "30"])
             .args(bench.rate_args())
             .args(plan.emulator_args())
             .arg("--out")
@@ -248,7 +254,24 @@ pub fn killed_suspd_trips_the_watchdog_and_a_restarted_one_takes_control(bench: 
             .spawn()
             .unwrap(),
     );
-    // Kill suspd during the first bump (1-2 s), while the actuators push hard.
+    let (armed_tx, armed) = std::sync::mpsc::channel();
+    let stderr = emulator.stderr.take().unwrap();
+    let stderr_reader = std::thread::spawn(move || {
+        let mut log = String::new();
+        for line in std::io::BufRead::lines(std::io::BufReader::new(stderr)) {
+            let line = line.unwrap();
+            if line.contains("armed after") {
+                let _ = armed_tx.send(());
+            }
+            log.push_str(&line);
+            log.push('\n');
+        }
+        log
+    });
+    armed
+        .recv_timeout(Duration::from_secs(30))
+        .expect("the emulator armed");
+    // Kill suspd during the first bump (1-2 s of the road), while the actuators push hard.
     std::thread::sleep(Duration::from_millis(1300));
     daemon.kill().unwrap(); // SIGKILL: no final command
     daemon.wait().unwrap();
@@ -259,17 +282,21 @@ pub fn killed_suspd_trips_the_watchdog_and_a_restarted_one_takes_control(bench: 
         "{rows} estimate rows before the kill"
     );
     std::thread::sleep(Duration::from_millis(300));
+    // Ready can take seconds in the VM: the road goes on until the new suspd has had two
+    // seconds to take control, then stops on SIGTERM with its summary.
     let mut restarted = start_daemon("restarted.csv");
-    let out = emulator.wait_with_output().unwrap();
+    std::thread::sleep(Duration::from_secs(2));
+    kill_term(&emulator);
+    let status = emulator.wait().unwrap();
     kill_term(&restarted);
     assert!(restarted.wait().unwrap().success());
-    let log = String::from_utf8_lossy(&out.stderr);
+    let log = stderr_reader.join().unwrap();
     eprint!("{log}");
-    assert!(out.status.success());
+    assert!(status.success());
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("emulator.json")).unwrap()).unwrap();
     let events = summary["watchdog_events"].as_array().unwrap();
-    // The kill came 1.3 s after the emulator started: its trip is the one whose last command
+    // The kill came 1.3 s after the emulator armed: its trip is the one whose last command
     // was in [1.0, 1.6] s of simulated time. A host stall of suspd longer than the timeout
     // before or after it trips the watchdog too: a real-time fault of the machine, allowed
     // `other_trip_episodes` times, and each trip must be resumed from.

@@ -23,6 +23,7 @@ pub mod compare;
 pub mod cyclictest;
 pub mod echo;
 pub mod estimation;
+pub mod fuzzing;
 pub mod hil_run;
 pub mod histogram_plot;
 pub mod host_stalls;

@@ -84,12 +84,17 @@ pub fn candump_log(data: &[u8]) {
     }
 }
 
-/// suspd's config file, through the same check as start-up (the observer designed).
+/// suspd's config file, through the start-up check. On the STATE path: designing the
+/// observer (seconds of Riccati solutions) would leave a few inputs a minute; its table is
+/// range-checked here, and `suspd --test observer` covers sets that cannot observe the car.
 pub fn suspd_config(data: &[u8]) {
     let Ok(text) = std::str::from_utf8(data) else {
         return;
     };
-    if let Ok(config) = suspd::config::Config::from_toml(text, "fuzz") {
+    if let Ok(mut config) = suspd::config::Config::from_toml(text, "fuzz") {
+        let _ = config.observer.check();
+        let _ = config.observer.fitted();
+        config.daemon.measurements = suspd::config::Measurements::State;
         let _ = config.check();
     }
 }

@@ -113,8 +113,11 @@ pub fn road_csv(data: &[u8]) {
     }
 }
 
+/// A fuzz target: untrusted bytes in, a panic the only failure.
+pub type Target = fn(&[u8]);
+
 /// Every target by name, for the corpus test and the fuzz binaries.
-pub const TARGETS: [(&str, fn(&[u8])); 6] = [
+pub const TARGETS: [(&str, Target); 6] = [
     ("frames", frames),
     ("cannelloni_packet", cannelloni_packet),
     ("candump_log", candump_log),

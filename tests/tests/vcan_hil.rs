@@ -302,7 +302,7 @@ fn a_killed_emulator_on_vcan0_leaves_whole_lines_and_a_restarted_one_is_taken_ba
 #[ignore = "needs a real vcan0: run through tests/vcan-harness (tests/run-all does)"]
 fn a_killed_suspd_on_vcan0_trips_the_watchdog_and_a_restarted_one_takes_control() {
     // At 100 Hz two commands fit in the 20 ms timeout: a stall of the VM past 10 ms trips
-    // it besides the kill. In 7 runs: a trip at the road's first cycles in 3, one at the
+    // it besides the kill. In 9 runs: a trip at the road's first cycles in 4, one at the
     // restarted suspd's first commands in 1, never more than two in a run.
     restarts::killed_suspd_trips_the_watchdog_and_a_restarted_one_takes_control(&restarts::Bench {
         bus: "vcan0",

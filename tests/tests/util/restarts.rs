@@ -33,6 +33,40 @@ impl Bench<'_> {
     fn rate_args(&self) -> [String; 2] {
         ["--rate".into(), self.rate_hz.to_string()]
     }
+
+    /// suspd's 25-cycle run of good sets before it leaves failsafe.
+    fn recovery_run(&self) -> Duration {
+        self.period() * 25
+    }
+
+    /// From a fault's end to the first ACTIVE heartbeat: 100 ms, the recovery run, and the
+    /// heartbeat's 20 ms period (or a cycle, if longer).
+    fn back_in_control(&self) -> Duration {
+        Duration::from_millis(100)
+            + self.recovery_run()
+            + Duration::from_millis(20).max(self.period())
+    }
+}
+
+/// The time of day, as a candump log stamps its lines.
+fn now() -> Duration {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+}
+
+/// The first ACTIVE heartbeat of a candump log at or after `since`.
+fn first_active_heartbeat(lines: &[canbus::candump::LogLine], since: Duration) -> Option<Duration> {
+    lines
+        .iter()
+        .filter(|l| l.timestamp >= since)
+        .find(|l| match Message::from_frame(&l.frame) {
+            Ok(Message::SuspdHeartbeat(hb)) => {
+                hb.suspd_state_value() == Some(suspension_dbc::SuspdState::Active)
+            }
+            _ => false,
+        })
+        .map(|l| l.timestamp)
 }
 
 /// A `plant-emulator run` in real time over `bus`, its files in `dir`.
@@ -126,9 +160,7 @@ pub fn killed_emulator_is_taken_back_after_a_restart(bench: &Bench) {
     std::thread::sleep(Duration::from_millis(2000));
     first.kill().unwrap();
     first.wait().unwrap();
-    let killed_at = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .unwrap();
+    let killed_at = now();
     // The killed emulator's files: whole lines, the last within 100 ms of the kill (and a
     // cycle, and the kill's own latency).
     let lines = whole_can_log(&first_dir.join("can.log"));
@@ -190,29 +222,18 @@ pub fn killed_emulator_is_taken_back_after_a_restart(bench: &Bench) {
         })
         .expect("suspd in control again")
         .timestamp;
-    let active = lines
-        .iter()
-        .find(|l| match Message::from_frame(&l.frame) {
-            Ok(Message::SuspdHeartbeat(hb)) => {
-                hb.suspd_state_value() == Some(suspension_dbc::SuspdState::Active)
-            }
-            _ => false,
-        })
-        .expect("an ACTIVE heartbeat")
-        .timestamp;
+    let active = first_active_heartbeat(&lines, Duration::ZERO).expect("an ACTIVE heartbeat");
     let (force_after, active_after) = (first_force - first_set, active - first_set);
     eprintln!(
         "restarted: first force {force_after:?}, ACTIVE heartbeat {active_after:?} after the first set"
     );
-    let recovery = bench.period() * 25;
+    let recovery = bench.recovery_run();
     assert!(
         force_after >= recovery,
         "force {force_after:?} after the first set"
     );
     assert!(force_after < Duration::from_millis(100) + recovery);
-    // The heartbeat says so within its 20 ms period (or a cycle, if longer).
-    let heartbeat = Duration::from_millis(20).max(bench.period());
-    assert!(active_after < Duration::from_millis(100) + heartbeat + recovery);
+    assert!(active_after < bench.back_in_control());
     whole_csv(&second_dir.join("states.csv"), &[]);
 }
 
@@ -285,6 +306,7 @@ pub fn killed_suspd_trips_the_watchdog_and_a_restarted_one_takes_control(bench: 
     // Ready can take seconds in the VM: the road goes on until the new suspd has had two
     // seconds to take control, then stops on SIGTERM with its summary.
     let mut restarted = start_daemon("restarted.csv");
+    let ready_at = now();
     std::thread::sleep(Duration::from_secs(2));
     kill_term(&emulator);
     let status = emulator.wait().unwrap();
@@ -293,6 +315,14 @@ pub fn killed_suspd_trips_the_watchdog_and_a_restarted_one_takes_control(bench: 
     let log = stderr_reader.join().unwrap();
     eprint!("{log}");
     assert!(status.success());
+    // The new suspd back in control from its ready: resynchronisation and the recovery run.
+    let active = first_active_heartbeat(&whole_can_log(&dir.join("can.log")), ready_at)
+        .expect("the restarted suspd ACTIVE");
+    eprintln!(
+        "restarted suspd: ACTIVE heartbeat {:?} after its ready",
+        active - ready_at
+    );
+    assert!(active - ready_at < bench.back_in_control());
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("emulator.json")).unwrap()).unwrap();
     let events = summary["watchdog_events"].as_array().unwrap();

@@ -62,9 +62,11 @@ enum Command {
     /// A long real-time run (the sensor path) on a random ISO 8608 road with random wire
     /// faults from `hil run --inject`'s kinds, both processes' RSS sampled once a second;
     /// writes DIR/soak.json (the schedule, each suspd counter against the frames its faults
-    /// touched, failsafe entries and exits, overruns, watchdog trips, RSS) and DIR/rss.svg
-    /// beside `hil run`'s files. Fails when a fault went uncounted, RSS grew 1 MB after
-    /// warm-up, or more than two overruns came in a row.
+    /// touched, failsafe entries and exits, overruns and their long streaks, watchdog trips,
+    /// RSS, the host's stalls as a SCHED_FIFO probe saw them) and DIR/rss.svg beside `hil
+    /// run`'s files. Fails when a fault went uncounted, RSS grew 1 MB after warm-up, more
+    /// than two overruns came in a row with no host stall to explain them, or the host was
+    /// stalled over 2 % of the run.
     Soak(SoakArgs),
 }
 

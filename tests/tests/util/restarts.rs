@@ -262,19 +262,7 @@ pub fn killed_suspd_trips_the_watchdog_and_a_restarted_one_takes_control(bench: 
     let mut daemon = start_daemon("killed.csv");
     // Armed first, so the road's clock starts when suspd is in control: in the VM both
     // take a good part of a second to start, and the kill would miss the bump.
-    let mut emulator = Reaped::new(
-        Command::new(sibling_binaries().unwrap().join("plant-emulator"))
-            .args(["run", "--bus", &emulator_bus, "--road", "paper-bumps"])
-            .args(["--duration", "120", "--arm-timeout", "30"])
-            .args(bench.rate_args())
-            .args(plan.emulator_args())
-            .arg("--out")
-            .arg(dir)
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap(),
-    );
+    let mut emulator = start_emulator(bench, &emulator_bus, &plan, dir, "120");
     let (armed_tx, armed) = std::sync::mpsc::channel();
     let stderr = emulator.stderr.take().unwrap();
     let stderr_reader = std::thread::spawn(move || {

@@ -774,3 +774,92 @@ fn secoc_on_vcan0_in_can_fd_refuses_every_attack_by_kind_and_stays_byte_identica
     let plain = log.lines().filter(|l| l.contains(" vcan0 100#")).count() as u64;
     assert_eq!(2 * plain, attacker.sent_of(Attack::Unauthenticated));
 }
+
+#[test]
+#[ignore = "needs a real vcan0: run through tests/vcan-harness (tests/run-all does)"]
+fn with_secoc_on_vcan0_the_capture_matches_the_dbc_and_canbusload_the_classic_frames() {
+    use suspension_dbc::bus_load::{frame_rate_hz, frame_time_s, worst_case_frame_bits};
+    // Lockstep, as the capture test above: counts per simulated second, whatever the VM's
+    // pace. canbusload (can-utils 2020.11) reads classic frames only; the CAN FD ones are
+    // counted from candump's capture.
+    let mut run_spec = spec("vcan-secoc-load", true, 6.0);
+    run_spec.secoc = true;
+    std::fs::create_dir_all(&run_spec.out).unwrap();
+    let capture = run_spec.out.join("candump.log");
+    let load = run_spec.out.join("canbusload.txt");
+    let listening = can_receivers::receivers("vcan0");
+    let candump = can_utils(
+        "candump",
+        &["-L", "-d", "-r", "33554432", "-T", "15000", "vcan0"],
+        &capture,
+    );
+    let canbusload = can_utils("canbusload", &["vcan0@1000000"], &load);
+    can_receivers::wait_for_receivers("vcan0", listening + 2);
+    let report = run(&run_spec, choose_bus(Some("vcan0")).unwrap(), |_| {}).unwrap();
+    finish(candump, "candump");
+    interrupt(canbusload, "canbusload");
+    let text = std::fs::read_to_string(&capture).unwrap();
+    let mut per_id = std::collections::BTreeMap::<u16, u64>::new();
+    for line in text.lines().filter(|l| !l.starts_with("DROPCOUNT")) {
+        let frame = canbus::candump::parse_line(line).unwrap().frame;
+        let message =
+            suspension_dbc::Message::from_frame(&frame).unwrap_or_else(|e| panic!("{line}: {e}"));
+        *per_id.entry(message.spec().id).or_default() += 1;
+    }
+    eprintln!(
+        "captured per id: {per_id:x?}; verdicts {:?}",
+        report.faults.secoc
+    );
+    let rate = suspension_dbc::bus_load::default_control_rate_hz();
+    let duration = run_spec.duration.unwrap();
+    let session = suspension_dbc::bus_load::MeasurementGroup::State;
+    let (mut classic_bits, mut busy_s) = (0u64, 0.0);
+    for m in suspension_dbc::MESSAGES.iter() {
+        let seen = per_id.get(&m.id).copied().unwrap_or(0);
+        let on_demand = m.group == suspension_dbc::FrameGroup::Secoc
+            && m.secured.is_some_and(|s| s.freshness.is_none());
+        let present = match m.group {
+            suspension_dbc::FrameGroup::Command => false,
+            suspension_dbc::FrameGroup::Secoc => true,
+            g => session.includes(g),
+        };
+        if !present {
+            assert_eq!(seen, 0, "{} on the bus with SecOC on", m.name);
+        } else if on_demand {
+            // One request and its answer before the road; at most its worst-case rate.
+            assert!(seen >= 1, "{}: {seen}", m.name);
+            assert!(
+                seen as f64 <= frame_rate_hz(m, rate) * duration + 1.0,
+                "{}",
+                m.name
+            );
+        } else {
+            let expected = frame_rate_hz(m, rate) * duration;
+            assert!(
+                (seen as f64 - expected).abs() <= 1.0,
+                "{}: {seen} frames in {duration} s, the DBC says {expected}",
+                m.name
+            );
+        }
+        if !m.fd {
+            classic_bits += seen * u64::from(worst_case_frame_bits(8));
+        }
+        busy_s += seen as f64 * frame_time_s(m, 1e6, 2e6);
+    }
+    // The load the capture carries per simulated second is within the table's worst case.
+    let table = suspension_dbc::bus_load::worst_case_load_with(true, rate, 1e6, 2e6);
+    eprintln!(
+        "SecOC session: {:.1} % of 1 Mbit/s + 2 Mbit/s per simulated second (table {:.1} %)",
+        100.0 * busy_s / duration,
+        100.0 * table
+    );
+    assert!(busy_s / duration <= table);
+    // canbusload on the classic frames: its bits against the capture's, within 10 %.
+    let seconds = canbusload_seconds(&std::fs::read_to_string(&load).unwrap(), "vcan0@1000000");
+    let counted: u64 = seconds.iter().map(|(_, bits)| bits).sum();
+    eprintln!("canbusload counted {counted} bits of classic frames, the capture {classic_bits}");
+    assert!(
+        counted as f64 >= 0.9 * classic_bits as f64 && counted as f64 <= 1.1 * classic_bits as f64,
+        "canbusload {counted} bits, capture {classic_bits}"
+    );
+}

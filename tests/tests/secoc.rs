@@ -415,6 +415,21 @@ fn outcome(bin: &str, args: &[&str]) -> (Option<i32>, String) {
     )
 }
 
+/// `suspd --check` with SecOC on this key file and state file.
+fn suspd_check(key: &str, state: &str) -> (Option<i32>, String) {
+    outcome(
+        "suspd",
+        &[
+            "--secoc",
+            "--secoc-key",
+            key,
+            "--secoc-state",
+            state,
+            "--check",
+        ],
+    )
+}
+
 #[test]
 fn bad_key_files_and_a_corrupt_state_file_are_one_line_and_exit_1_on_both_sides() {
     use std::os::unix::fs::PermissionsExt;
@@ -443,17 +458,7 @@ fn bad_key_files_and_a_corrupt_state_file_are_one_line_and_exit_1_on_both_sides(
         (&foreign, "owned by uid 65534"),
         (&missing, "no key file"),
     ] {
-        let suspd = outcome(
-            "suspd",
-            &[
-                "--secoc",
-                "--secoc-key",
-                file,
-                "--secoc-state",
-                &state,
-                "--check",
-            ],
-        );
+        let suspd = suspd_check(file, &state);
         let emulator = outcome(
             "plant-emulator",
             &[
@@ -477,17 +482,7 @@ fn bad_key_files_and_a_corrupt_state_file_are_one_line_and_exit_1_on_both_sides(
         }
     }
     for file in [&good, &hex] {
-        let (code, stderr) = outcome(
-            "suspd",
-            &[
-                "--secoc",
-                "--secoc-key",
-                file,
-                "--secoc-state",
-                &state,
-                "--check",
-            ],
-        );
+        let (code, stderr) = suspd_check(file, &state);
         assert_eq!(code, Some(0), "{file}: {stderr}");
     }
     // A state file that fails its checksum is refused, and left as it was.

@@ -38,8 +38,9 @@ const STANDING_CLOCK_S: f64 = -1.0e6;
 #[derive(Debug)]
 pub struct PlantNode {
     sim: Simulation,
-    /// While the car stands before the road: the road's simulation, not yet started.
-    waiting_road: Option<Simulation>,
+    /// While the car stands before the road: the road's simulation and sensors, not yet
+    /// started.
+    waiting_road: Option<(Simulation, SensorModel)>,
     states: StateEncoder,
     sensors: SensorEncoder,
     sensor_model: SensorModel,
@@ -96,17 +97,21 @@ impl PlantNode {
             return;
         }
         let standing = Simulation::new(self.sim.car().clone(), Box::new(crate::arming::Flat));
-        self.waiting_road = Some(std::mem::replace(&mut self.sim, standing));
+        let road = std::mem::replace(&mut self.sim, standing);
+        self.waiting_road = Some((road, self.sensor_model.clone()));
     }
 
     /// The road starts with the car as it stood: its state and devices carry over, the
-    /// road's clock starts at 0 and the sensors' one period before.
+    /// road's clock starts at 0 and the sensors' one period before. The sensors read on the
+    /// road as though the car had not stood (their draws, biases and faults as they were
+    /// before it), so a seed gives the same readings on the road however long arming took.
     pub fn end_standing(&mut self) {
-        let Some(road) = self.waiting_road.take() else {
+        let Some((road, sensors)) = self.waiting_road.take() else {
             return;
         };
         let standing = std::mem::replace(&mut self.sim, road);
         self.sim.continue_from(standing);
+        self.sensor_model = sensors;
         let period = self.sim.dt() * self.steps_per_cycle as f64;
         self.sensor_model.restart_clock(self.sim.time() - period);
     }

@@ -205,3 +205,50 @@ fn the_standing_car_answers_commands_its_sensors_are_fresh_and_the_road_starts_w
     );
     assert_eq!(sim.watchdog(), plant_emulator::actuator::Watchdog::Ok);
 }
+
+/// The sensor readings of the road's first `sets` cycles after the car stood `stood`
+/// cycles: each frame's id and raw signal values, its E2E counter and checksum left out (they
+/// count the standing sets too).
+fn road_sensor_readings(stood: usize, sets: usize) -> Vec<(u32, Vec<i64>)> {
+    let mut node = node().with_measurements(Measurements::Sensor);
+    node.begin_standing();
+    for _ in 0..stood {
+        let _ = node.measurement_frames().count();
+        node.advance();
+    }
+    node.end_standing();
+    let mut readings = Vec::new();
+    for _ in 0..sets {
+        for frame in node.measurement_frames() {
+            let id = frame.id().raw();
+            let spec = suspension_dbc::MESSAGES
+                .iter()
+                .find(|m| u32::from(m.id) == id)
+                .unwrap();
+            let values = spec
+                .signals
+                .iter()
+                .enumerate()
+                .filter(|(i, s)| *i != spec.counter_index && s.name != "CHECKSUM")
+                .map(|(_, s)| s.raw(frame.data()))
+                .collect();
+            readings.push((id, values));
+        }
+        node.advance();
+    }
+    readings
+}
+
+#[test]
+fn the_road_reads_the_same_sensors_however_long_the_car_stood() {
+    // Arming takes as many cycles as the controller needs: the seed's readings on the road
+    // must not depend on it, or two real-time runs of one seed ride different noise.
+    let never = road_sensor_readings(0, 200);
+    assert!(never.len() >= 200 * 4, "{} frames", never.len());
+    for stood in [1, 7, 250] {
+        let after = road_sensor_readings(stood, 200);
+        let first_difference = never.iter().zip(&after).position(|(a, b)| a != b);
+        assert_eq!(first_difference, None, "after standing {stood} cycles");
+        assert_eq!(after.len(), never.len());
+    }
+}

@@ -279,14 +279,17 @@ fn sets_in_pairs_keep_suspd_in_control_within_5_percent() {
 }
 
 #[test]
-fn sets_5_ms_late_every_50_ms_keep_suspd_in_control_within_5_percent_with_4_cycles_to_failsafe() {
+fn sets_5_ms_late_every_50_ms_keep_suspd_in_control_within_5_percent_with_5_cycles_to_failsafe() {
     // In order, as a bridge delays them: the set due at k+1 comes 5 ms late with the two
     // behind it, so cycles k+1..k+3 (each 150 us after its set was due) have none. Three
-    // cycles without a set is what the default calls silence; a bridged bus takes a fourth.
+    // cycles without a set is what the default calls silence. A fourth would be enough on
+    // a quiet machine, but leaves the late sets 1.15 ms to arrive: host stalls of 1-3 ms
+    // (about one a second here) put several runs in five at 2-6 failsafe entries. A fifth
+    // leaves them a period more.
     let dir = out_dir("bridged-config");
     std::fs::create_dir_all(&dir).unwrap();
     let config = dir.join("bridged.toml");
-    std::fs::write(&config, "[daemon]\nsensor_timeout_cycles = 4\n").unwrap();
+    std::fs::write(&config, "[daemon]\nsensor_timeout_cycles = 5\n").unwrap();
     bursty_run_stays_in_control("run-bursty-late", "delay@0:5:50", Some(config));
 }
 

@@ -1,5 +1,5 @@
 //! An attacker between suspd and the actuators, for the SecOC tests: it passes suspd's
-//! frames on and, after each authenticated command, sends one attack: a copy with a random
+//! frames on and, after each authenticated command, sends attacks: a copy with a random
 //! authenticator or one flipped bit, the next command sealed for another data id or with
 //! another key, the command again (a replay), the command held back until after the next
 //! one (reordered), or the command as plain COMMAND frames (unauthenticated). It follows the
@@ -101,8 +101,9 @@ impl Attacker {
         self
     }
 
-    /// Every copy attack after every command, and every other command held back: seven
-    /// kinds at once, so a short real-time run meets each often.
+    /// Every other command held back, and every copy attack after each of the others: seven
+    /// kinds in two commands, so a short real-time run meets each often (a held command's
+    /// own copies would be taken as it, or load the bus for nothing).
     pub fn all_at_once(mut self) -> Self {
         self.all_at_once = true;
         self
@@ -147,18 +148,13 @@ impl Attacker {
         self.authentic += 1;
         let turn = self.turn;
         self.turn += 1;
-        // One attack a command in turn, or (all at once) every copy attack on every command
-        // and every other command held back.
+        // One attack a command in turn, or (all at once) every other command held back and
+        // every copy attack on each of the others.
         let attacks: Vec<Attack> = if self.all_at_once {
             let hold = self.hold && turn % 2 == 1;
             Attack::ALL
                 .into_iter()
-                .filter(|a| match a {
-                    Attack::Reorder => hold,
-                    // A copy of a held command would come before it and be taken as it.
-                    Attack::Replay => !hold,
-                    _ => true,
-                })
+                .filter(|a| (*a == Attack::Reorder) == hold)
                 .collect()
         } else {
             let attack = Attack::ALL[turn % Attack::ALL.len()];

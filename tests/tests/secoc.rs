@@ -8,6 +8,10 @@ use suspd::config::Measurements;
 use suspd::laws::LawName;
 use suspension_dbc::AuthVerdict;
 
+#[path = "util/relay.rs"]
+mod relay;
+use relay::{Attacking, Down, Relay};
+
 fn bench(secoc: bool) -> Bench {
     let mut bench = Bench::new(RoadSpec::PaperBumps, 20.0, 1, Some(6.0)).unwrap();
     bench.measurements = Measurements::Sensor;
@@ -220,31 +224,6 @@ fn free_port() -> u16 {
         .port()
 }
 
-/// What a relay does with each of suspd's frames on its way to the emulator.
-trait Down: Send + 'static {
-    fn relay(&mut self, frame: &canbus::CanFrame) -> Vec<canbus::CanFrame>;
-}
-
-/// Every copy attack after every command, every other command held back. It reads the run's
-/// key once the first authenticated frame comes (the key is made as the run starts).
-struct Attacking {
-    key_file: std::path::PathBuf,
-    attacker: Option<hil::attack::Attacker>,
-}
-
-impl Down for Attacking {
-    fn relay(&mut self, frame: &canbus::CanFrame) -> Vec<canbus::CanFrame> {
-        if self.attacker.is_none() && frame.is_fd() {
-            let key: [u8; 16] = std::fs::read(&self.key_file).unwrap().try_into().unwrap();
-            self.attacker = Some(hil::attack::Attacker::new(key, 7).all_at_once());
-        }
-        match self.attacker.as_mut() {
-            Some(a) => a.relay(frame),
-            None => vec![*frame],
-        }
-    }
-}
-
 /// Records suspd's authenticated commands, and puts one recorded earlier before each
 /// command it passes on.
 #[derive(Default)]
@@ -270,84 +249,19 @@ impl Down for Replaying {
     }
 }
 
-/// A relay between suspd and the emulator on UDP: suspd's frames pass through `down` to the
-/// emulator; the emulator's pass back untouched. It passes nothing more of suspd's once the
-/// emulator's status reports step `last_step` (some cycles before the road ends), so
-/// everything it sent reached an emulator still reading.
-struct Relay<D: Down> {
-    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
-    down: std::thread::JoinHandle<D>,
-    up: std::thread::JoinHandle<()>,
-}
-
-impl<D: Down> Relay<D> {
-    fn start(
-        mut down_with: D,
-        to_suspd: canbus::UdpConfig,
-        to_emulator: canbus::UdpConfig,
-        last_step: f64,
-    ) -> Self {
-        use canbus::{Transport, UdpTransport};
-        use std::sync::atomic::{AtomicBool, Ordering};
-        use std::sync::Arc;
-        let stop = Arc::new(AtomicBool::new(false));
-        let finished = Arc::new(AtomicBool::new(false));
-        let mut suspd_side = UdpTransport::open(to_suspd).unwrap();
-        let mut emulator_side = UdpTransport::open(to_emulator).unwrap();
-        let mut suspd_tx = suspd_side.try_clone().unwrap();
-        let mut emulator_tx = emulator_side.try_clone().unwrap();
-        let wait = std::time::Duration::from_millis(20);
-        let (stop_down, finished_down) = (Arc::clone(&stop), Arc::clone(&finished));
-        let down = std::thread::spawn(move || {
-            while !stop_down.load(Ordering::Relaxed) {
-                let Some(r) = suspd_side.recv_timeout(wait).unwrap() else {
-                    continue;
-                };
-                let Some(frame) = r.frame() else { continue };
-                if finished_down.load(Ordering::Relaxed) {
-                    continue;
-                }
-                emulator_tx.send_together(&down_with.relay(frame)).unwrap();
-            }
-            down_with
-        });
-        let stop_up = Arc::clone(&stop);
-        let up = std::thread::spawn(move || {
-            while !stop_up.load(Ordering::Relaxed) {
-                let Some(r) = emulator_side.recv_timeout(wait).unwrap() else {
-                    continue;
-                };
-                let Some(frame) = r.frame() else { continue };
-                if let Ok(status) = suspension_dbc::EmuStatus::from_frame(frame) {
-                    let running =
-                        status.emu_run_state_value() == Some(suspension_dbc::EmuRunState::Running);
-                    if running && status.sim_step() >= last_step {
-                        finished.store(true, Ordering::Relaxed);
-                    }
-                }
-                suspd_tx.send(frame).unwrap();
-            }
-        });
-        Self { stop, down, up }
-    }
-
-    fn stop(self) -> D {
-        self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
-        self.up.join().unwrap();
-        self.down.join().unwrap()
-    }
-}
-
 /// A relay on four free loopback ports (suspd, the relay's two ends, the emulator), and the
 /// bus specifications (suspd's, the emulator's, described) that put the processes on it.
 fn through_a_relay<D: Down>(down: D, last_step: f64) -> (Relay<D>, (String, String, String)) {
     let addr = |p: u16| std::net::SocketAddr::from(([127, 0, 0, 1], p));
     let [suspd, relay_up, relay_down, emulator] =
         [free_port(), free_port(), free_port(), free_port()].map(addr);
+    let udp = |config| -> Box<dyn canbus::Transport> {
+        Box::new(canbus::UdpTransport::open(config).unwrap())
+    };
     let relay = Relay::start(
         down,
-        canbus::UdpConfig::new(relay_up, suspd),
-        canbus::UdpConfig::new(relay_down, emulator),
+        udp(canbus::UdpConfig::new(relay_up, suspd)),
+        udp(canbus::UdpConfig::new(relay_down, emulator)),
         last_step,
     );
     let bus = (
@@ -362,14 +276,12 @@ fn through_a_relay<D: Down>(down: D, last_step: f64) -> (Relay<D>, (String, Stri
 fn over_udp_in_real_time_every_attack_is_refused_by_kind_and_authentic_commands_taken() {
     use hil::attack::Attack;
     let _serial = serial();
-    // 21,500 cycles: every command attacked six ways, every other one held back (suspd may
-    // skip a few per cent of its cycles on a loaded machine; 20,000 commands are needed).
+    // 21,500 cycles: every other command held back, each of the others attacked six ways
+    // (suspd may skip a few per cent of its cycles on a loaded machine; 20,000 commands are
+    // needed).
     let spec = udp_run("secoc-attacked", false, 43.0);
     let (relay, bus) = through_a_relay(
-        Attacking {
-            key_file: spec.out.join("secoc.key"),
-            attacker: None,
-        },
+        Attacking::new(spec.out.join("secoc.key")),
         43.0 * 500.0 - 50.0,
     );
     let report = hil::hil_run::run(&spec, bus, |_| {});

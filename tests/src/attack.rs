@@ -69,6 +69,12 @@ pub struct Attacker {
     plain_seat: E2eSender,
     /// Attack frames sent, by [`Attack::ALL`] index.
     pub sent: [u64; 7],
+    /// Sync responses passed on while attacking: one that answers a request the actuators
+    /// have since replaced is refused as a replay.
+    pub responses: u64,
+    /// Commands passed on untouched before the attack started (before the actuators' first
+    /// window, unsynchronised; after it, accepted).
+    pub passed: u64,
     /// Authentic commands passed on (held ones included).
     pub authentic: u64,
     all_at_once: bool,
@@ -88,6 +94,8 @@ impl Attacker {
             plain_corners: E2eSender::new(),
             plain_seat: E2eSender::new(),
             sent: [0; 7],
+            responses: 0,
+            passed: 0,
             authentic: 0,
             all_at_once: false,
             hold: true,
@@ -126,15 +134,34 @@ impl Attacker {
     /// The frames to deliver to the actuators for one frame from suspd, in order.
     pub fn relay(&mut self, frame: &CanFrame) -> Vec<CanFrame> {
         match Message::from_frame(frame) {
+            Ok(Message::SecocSyncResponse(_)) => {
+                self.observe(frame);
+                self.responses += 1;
+                vec![*frame]
+            }
+            Ok(Message::SuspCmdAuth(command)) => self.attack(frame, command),
+            _ => vec![*frame],
+        }
+    }
+
+    /// Follows the freshness value from one frame of suspd's without attacking it (before
+    /// the attack starts: the actuators' first window may still be being opened).
+    pub fn observe(&mut self, frame: &CanFrame) {
+        match Message::from_frame(frame) {
             Ok(Message::SecocSyncResponse(r)) => {
                 self.latest = Some(freshness(
                     r.trip_counter_raw() as u32,
                     r.message_counter_raw() as u32,
                 ));
-                vec![*frame]
             }
-            Ok(Message::SuspCmdAuth(command)) => self.attack(frame, command),
-            _ => vec![*frame],
+            Ok(Message::SuspCmdAuth(command)) => {
+                self.passed += 1;
+                if let Some(latest) = self.latest {
+                    let carried = carried_freshness(SuspCmdAuth::SPEC, command.bytes());
+                    self.latest = Some(reconstruct(latest, carried));
+                }
+            }
+            _ => {}
         }
     }
 

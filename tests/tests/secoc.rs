@@ -234,7 +234,7 @@ struct Replaying {
 }
 
 impl Down for Replaying {
-    fn relay(&mut self, frame: &canbus::CanFrame) -> Vec<canbus::CanFrame> {
+    fn relay(&mut self, frame: &canbus::CanFrame, _on_the_road: bool) -> Vec<canbus::CanFrame> {
         if suspension_dbc::SuspCmdAuth::from_frame(frame).is_err() {
             return vec![*frame];
         }
@@ -274,7 +274,6 @@ fn through_a_relay<D: Down>(down: D, last_step: f64) -> (Relay<D>, (String, Stri
 
 #[test]
 fn over_udp_in_real_time_every_attack_is_refused_by_kind_and_authentic_commands_taken() {
-    use hil::attack::Attack;
     let _serial = serial();
     // 21,500 cycles: every other command held back, each of the others attacked six ways
     // (suspd may skip a few per cent of its cycles on a loaded machine; 20,000 commands are
@@ -296,17 +295,7 @@ fn over_udp_in_real_time_every_attack_is_refused_by_kind_and_authentic_commands_
         attacker.sent, attacker.authentic
     );
     // Everything the attacker sent, the emulator read: each frame has its verdict.
-    for (kind, sent) in attacker.expected_refusals() {
-        assert_eq!(got[&kind], sent, "{kind}: {got:?}");
-    }
-    assert_eq!(got["accepted"], attacker.delivered_in_order());
-    for attack in Attack::ALL {
-        assert!(
-            attacker.sent_of(attack) >= 10_000,
-            "{attack:?}: {}",
-            attacker.sent_of(attack)
-        );
-    }
+    relay::assert_every_attack_refused_by_kind(&got, &attacker);
     // Only the commands before the actuators had their window went unverified.
     assert!(got["unsynchronised"] <= 5, "{got:?}");
     // (suspd's failsafe entries on a loaded machine are the sensor path's matter, not this
@@ -534,8 +523,8 @@ fn hil_run_secoc_in_real_time_over_udp_is_within_1_percent_of_the_run_without_it
         assert!(attempts < 3, "three pairs in a row met host stalls");
     };
     let (a, b) = (
-        serde_json::to_value(&secoc.metrics).unwrap(),
-        serde_json::to_value(&plain.metrics).unwrap(),
+        serde_json::to_value(secoc.metrics).unwrap(),
+        serde_json::to_value(plain.metrics).unwrap(),
     );
     for o in ["seat", "heave", "pitch", "roll"] {
         for k in ["rms_disp", "rms_acc"] {

@@ -24,6 +24,8 @@ mod can_receivers;
 mod foreign_frames;
 #[path = "util/latency_json.rs"]
 mod latency_json;
+#[path = "util/relay.rs"]
+mod relay;
 #[path = "util/restarts.rs"]
 mod restarts;
 #[path = "util/sensor_faults.rs"]
@@ -35,6 +37,11 @@ mod unprivileged;
 /// suspd's rate in the VM's real-time tests: the emulated (TCG) VM runs some 25 times
 /// slower than the host, and a 500 Hz suspd there overran most cycles.
 const VM_REAL_TIME_RATE_HZ: f64 = 100.0;
+
+/// The SecOC gateway test's rate and length in the VM: 20,000 commands and more (97.7 % of
+/// the cycles had one in a 20 s run; 10,000 reordered commands take 20,000).
+const SECOC_GATEWAY_RATE_HZ: f64 = 100.0;
+const SECOC_GATEWAY_SECONDS: f64 = 215.0;
 
 fn spec(name: &str, lockstep: bool, duration: f64) -> HilRun {
     let out: PathBuf = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
@@ -862,4 +869,74 @@ fn with_secoc_on_vcan0_the_capture_matches_the_dbc_and_canbusload_the_classic_fr
         counted as f64 >= 0.9 * classic_bits as f64 && counted as f64 <= 1.1 * classic_bits as f64,
         "canbusload {counted} bits, capture {classic_bits}"
     );
+}
+
+/// vcan1, a second CAN FD segment, made for one test and deleted after it.
+struct SecondSegment;
+
+impl SecondSegment {
+    fn make() -> Self {
+        if Path::new("/sys/class/net/vcan1").exists() {
+            ip(&["link", "delete", "vcan1"]);
+        }
+        ip(&["link", "add", "dev", "vcan1", "type", "vcan"]);
+        ip(&["link", "set", "vcan1", "mtu", "72"]);
+        ip(&["link", "set", "up", "vcan1"]);
+        Self
+    }
+}
+
+impl Drop for SecondSegment {
+    fn drop(&mut self) {
+        let _ = std::process::Command::new("ip")
+            .args(["link", "delete", "vcan1"])
+            .status();
+    }
+}
+
+#[test]
+#[ignore = "needs a real vcan0: run through tests/vcan-harness (tests/run-all does)"]
+fn secoc_through_a_gateway_on_can_fd_refuses_10000_of_every_attack_by_kind() {
+    // suspd on vcan0, the actuators on vcan1, and between them a gateway that attacks: every
+    // other command held back until after the next, each copy attack after the others.
+    // Real time (a held command would stall lockstep), at the VM's rate: 10,000 reordered
+    // commands need 20,000 commands.
+    let _vcan1 = SecondSegment::make();
+    let duration = SECOC_GATEWAY_SECONDS;
+    let spec = HilRun {
+        rate_hz: Some(SECOC_GATEWAY_RATE_HZ),
+        secoc: true,
+        ..spec("vcan-secoc-gateway", false, duration)
+    };
+    let open = |iface| -> Box<dyn canbus::Transport> {
+        Box::new(SocketCanTransport::open(iface).unwrap())
+    };
+    let gateway = relay::Relay::start(
+        relay::Attacking::new(spec.out.join("secoc.key")),
+        open("vcan0"),
+        open("vcan1"),
+        duration * SECOC_GATEWAY_RATE_HZ - 50.0,
+    );
+    let bus = (
+        "vcan0".to_string(),
+        "vcan1".to_string(),
+        "CAN FD: vcan0 and vcan1 through a gateway".to_string(),
+    );
+    let report = run(&spec, bus, |_| {});
+    let attacker = gateway
+        .stop()
+        .attacker
+        .expect("the gateway saw authenticated commands");
+    let report = report.unwrap();
+    let got = report.faults.secoc.clone().unwrap();
+    eprintln!(
+        "gateway vcan0 -> vcan1: verdicts {got:?}; attack frames {:?}, authentic {}; \
+         suspd overruns {}, failsafe entries {}",
+        attacker.sent, attacker.authentic, report.faults.overruns, report.faults.failsafe_entries
+    );
+    // Everything the attacker sent, the emulator read: each frame has its verdict.
+    relay::assert_every_attack_refused_by_kind(&got, &attacker);
+    // CAN FD on both segments: the actuators read the authenticated frame on vcan1.
+    let log = std::fs::read_to_string(spec.out.join("can.log")).unwrap();
+    assert!(log.contains(" vcan1 102##"));
 }

@@ -530,6 +530,25 @@ fn canbusload_seconds(output: &str, iface: &str) -> Vec<(u64, u64)> {
         .collect()
 }
 
+/// candump (`-L` into `capture`) and canbusload at 1 Mbit/s (into `load`) on vcan0, both
+/// listening when it returns. A 32 MiB socket buffer (candump forces it as root), room for a
+/// whole run: in a slow VM candump, writing its log over 9p, stalls for seconds (4 MiB once
+/// dropped 7.5 % of a run). `-d` has it print the kernel's exact count of frames dropped all
+/// the same (DROPCOUNT lines). It ends itself after 15 silent seconds, having read everything
+/// queued: stopped by a signal, it would leave a backlog unread. The bus is silent while both
+/// processes start, which took 6 s in the VM.
+fn capture_vcan0(capture: &Path, load: &Path) -> (Reaped, Reaped) {
+    let listening = can_receivers::receivers("vcan0");
+    let candump = can_utils(
+        "candump",
+        &["-L", "-d", "-r", "33554432", "-T", "15000", "vcan0"],
+        capture,
+    );
+    let canbusload = can_utils("canbusload", &["vcan0@1000000"], load);
+    can_receivers::wait_for_receivers("vcan0", listening + 2);
+    (candump, canbusload)
+}
+
 #[test]
 #[ignore = "needs a real vcan0: run through tests/vcan-harness (tests/run-all does)"]
 fn can_utils_capture_a_run_both_decoders_read_it_and_canbusload_agrees_with_the_dbc() {
@@ -539,22 +558,11 @@ fn can_utils_capture_a_run_both_decoders_read_it_and_canbusload_agrees_with_the_
     // got the controller into control; real time on vcan0 is measured on its own below.
     let run_spec = spec("vcan-can-utils", true, 6.0);
     std::fs::create_dir_all(&run_spec.out).unwrap();
-    let capture = run_spec.out.join("candump.log");
-    let load = run_spec.out.join("canbusload.txt");
-    // A 32 MiB socket buffer (candump forces it as root), room for the whole run: in a slow
-    // VM candump, writing its log over 9p, stalls for seconds (4 MiB once dropped 7.5 % of a
-    // run). `-d` has it print the kernel's exact count of frames dropped all the same
-    // (DROPCOUNT lines). It ends itself after 15 silent seconds, having read everything
-    // queued: stopped by a signal, it would leave a backlog unread. The bus is silent while
-    // both processes start, which took 6 s in the VM.
-    let listening = can_receivers::receivers("vcan0");
-    let candump = can_utils(
-        "candump",
-        &["-L", "-d", "-r", "33554432", "-T", "15000", "vcan0"],
-        &capture,
+    let (capture, load) = (
+        run_spec.out.join("candump.log"),
+        run_spec.out.join("canbusload.txt"),
     );
-    let canbusload = can_utils("canbusload", &["vcan0@1000000"], &load);
-    can_receivers::wait_for_receivers("vcan0", listening + 2);
+    let (candump, canbusload) = capture_vcan0(&capture, &load);
     let report =
         serde_json::to_value(run(&run_spec, choose_bus(Some("vcan0")).unwrap(), |_| {}).unwrap())
             .unwrap();
@@ -792,16 +800,11 @@ fn with_secoc_on_vcan0_the_capture_matches_the_dbc_and_canbusload_the_classic_fr
     let mut run_spec = spec("vcan-secoc-load", true, 6.0);
     run_spec.secoc = true;
     std::fs::create_dir_all(&run_spec.out).unwrap();
-    let capture = run_spec.out.join("candump.log");
-    let load = run_spec.out.join("canbusload.txt");
-    let listening = can_receivers::receivers("vcan0");
-    let candump = can_utils(
-        "candump",
-        &["-L", "-d", "-r", "33554432", "-T", "15000", "vcan0"],
-        &capture,
+    let (capture, load) = (
+        run_spec.out.join("candump.log"),
+        run_spec.out.join("canbusload.txt"),
     );
-    let canbusload = can_utils("canbusload", &["vcan0@1000000"], &load);
-    can_receivers::wait_for_receivers("vcan0", listening + 2);
+    let (candump, canbusload) = capture_vcan0(&capture, &load);
     let report = run(&run_spec, choose_bus(Some("vcan0")).unwrap(), |_| {}).unwrap();
     finish(candump, "candump");
     interrupt(canbusload, "canbusload");

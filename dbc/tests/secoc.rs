@@ -290,10 +290,16 @@ fn after_both_sides_restart_frames_of_the_earlier_trip_are_refused() {
     for cmd in &recorded {
         assert_ne!(verifier.verify(cmd), AuthVerdict::Accepted);
     }
-    // Their freshness cannot be rebuilt in the new trip's window: they fail their MAC.
-    assert_eq!(count(&verifier, AuthVerdict::BadMac), FRAMES as u64);
+    // They fail their MAC in the new trip's window, and verify at the freshness the floor
+    // (the first run's end) rebuilds them to: replays (the old response was one too).
+    assert_eq!(count(&verifier, AuthVerdict::Replay), FRAMES as u64 + 1);
+    assert_eq!(count(&verifier, AuthVerdict::BadMac), 0);
     let fresh = command(&mut rng, &mut e2e, &mut signer);
     assert_eq!(verifier.verify(&fresh), AuthVerdict::Accepted);
+    // A recorded frame altered is still a bad MAC, not a replay.
+    let mut altered = recorded[7];
+    altered.bytes_mut()[2] ^= 0x01;
+    assert_eq!(verifier.verify(&altered), AuthVerdict::BadMac);
 
     // A sender rolled back to the first trip (its state file restored) is refused.
     let mut rolled_back = CommandSigner::new(CommandKey::new(KEY), 1);

@@ -459,9 +459,9 @@ fn over_udp_commands_recorded_before_both_sides_restart_are_refused_after() {
         replaying.replayed
     );
     assert!(replaying.replayed >= 10_000, "{}", replaying.replayed);
-    // Frames of the first trip: their freshness rebuilds in the second trip's window to a
-    // value they were not signed with.
-    assert_eq!(got["bad_mac"], replaying.replayed, "{got:?}");
+    // Frames of the first trip: they fail their MAC in the second trip's window and verify
+    // at the freshness the first run's end rebuilds them to.
+    assert_eq!(got["replay"], replaying.replayed, "{got:?}");
     assert_eq!(got["accepted"], 10_500, "{got:?}");
     assert_eq!(
         got.values().sum::<u64>(),

@@ -5,7 +5,8 @@
 //! - no freshness window yet (start, before a valid SECOC_SYNC_RESPONSE): UNSYNCHRONISED;
 //! - the authenticator fails at the freshness rebuilt from the frame's 16 bits: BAD_MAC
 //!   (forged, altered, another key or data id, or older than 32,767 commands so its freshness
-//!   cannot be rebuilt, as a frame of an earlier trip);
+//!   cannot be rebuilt), unless it verifies at the value rebuilt from the end of the previous
+//!   run (the floor, from an earlier trip): REPLAY, a frame recorded before a restart;
 //! - it verifies at a value above the newest accepted: ACCEPTED;
 //! - at a value accepted before (the newest or one of the 1,024 before it): REPLAY;
 //! - at an older value never accepted (reordered, late, or beyond the replay memory): STALE.
@@ -103,6 +104,21 @@ impl CommandVerifier {
         }
     }
 
+    /// Whether a command that failed its MAC in this window verifies at the freshness the
+    /// previous run's end (the floor) rebuilds it to: one recorded in an earlier trip, within
+    /// 32,767 commands of that run's last accepted (those sent after it too). One CMAC more per bad frame, once a previous run
+    /// left a floor.
+    fn recorded_in_the_previous_run(&self, command: &SuspCmdAuth) -> bool {
+        if self.floor == 0 {
+            return false;
+        }
+        let spec = SuspCmdAuth::SPEC;
+        let earlier = reconstruct(self.floor, carried_freshness(spec, command.bytes()));
+        // Below the window: its trip is the floor's, before the window's.
+        self.latest.is_some_and(|latest| earlier < latest)
+            && verifies(&self.key, spec, command.bytes(), Some(earlier))
+    }
+
     /// The verdict on an authenticated command (its E2E and ranges are the caller's
     /// checks); only ACCEPTED may be acted on.
     pub fn verify(&mut self, command: &SuspCmdAuth) -> AuthVerdict {
@@ -112,7 +128,11 @@ impl CommandVerifier {
         let spec = SuspCmdAuth::SPEC;
         let fv = reconstruct(latest, carried_freshness(spec, command.bytes()));
         let verdict = if !verifies(&self.key, spec, command.bytes(), Some(fv)) {
-            AuthVerdict::BadMac
+            if self.recorded_in_the_previous_run(command) {
+                AuthVerdict::Replay
+            } else {
+                AuthVerdict::BadMac
+            }
         } else if fv > latest {
             self.remember(latest, fv);
             self.latest = Some(fv);

@@ -72,8 +72,8 @@ pub struct Attacker {
     /// Sync responses passed on while attacking: one that answers a request the actuators
     /// have since replaced is refused as a replay.
     pub responses: u64,
-    /// Commands passed on untouched before the attack started (before the actuators' first
-    /// window, unsynchronised; after it, accepted).
+    /// Commands passed on untouched before the attack started: accepted, unsynchronised
+    /// (before the actuators' first window), or sent before the emulator listened.
     pub passed: u64,
     /// Authentic commands passed on (held ones included).
     pub authentic: u64,

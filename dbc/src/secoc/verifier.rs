@@ -106,8 +106,8 @@ impl CommandVerifier {
 
     /// Whether a command that failed its MAC in this window verifies at the freshness the
     /// previous run's end (the floor) rebuilds it to: one recorded in an earlier trip, within
-    /// 32,767 commands of that run's last accepted (those sent after it too). One CMAC more per bad frame, once a previous run
-    /// left a floor.
+    /// 32,767 commands of that run's last accepted (those sent after it too). One CMAC more
+    /// per bad frame, once a previous run left a floor.
     fn recorded_in_the_previous_run(&self, command: &SuspCmdAuth) -> bool {
         if self.floor == 0 {
             return false;

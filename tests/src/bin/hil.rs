@@ -257,6 +257,10 @@ struct RunArgs {
     /// counts the actuators' verdicts. CAN FD needs vcan0 with mtu 72.
     #[arg(long)]
     secoc: bool,
+    /// Control rate, Hz: suspd's loop and the emulator's sensor sets (default: suspd's, 500;
+    /// a slower machine, such as an emulated VM, may need 100).
+    #[arg(long)]
+    rate: Option<f64>,
 }
 
 #[derive(clap::Args, Debug)]
@@ -493,7 +497,7 @@ fn hil_run(args: &RunArgs) -> Result<()> {
         lockstep: args.lockstep,
         frame_triggered: false,
         measurements: args.measurements.clone(),
-        rate_hz: None,
+        rate_hz: args.rate,
         sensor_faults: args.sensor_fault.iter().map(|f| f.to_string()).collect(),
         inject: args.inject.iter().map(|f| f.to_string()).collect(),
         suspd_config: args.suspd_config.clone(),

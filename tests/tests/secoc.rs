@@ -11,6 +11,9 @@ use suspension_dbc::AuthVerdict;
 #[path = "util/relay.rs"]
 mod relay;
 use relay::{Attacking, Down, Relay};
+#[path = "util/secoc_real_time.rs"]
+mod secoc_real_time;
+use secoc_real_time::secoc_within_1_percent_of_plain;
 
 fn bench(secoc: bool) -> Bench {
     let mut bench = Bench::new(RoadSpec::PaperBumps, 20.0, 1, Some(6.0)).unwrap();
@@ -483,61 +486,9 @@ fn hil_run_secoc_in_real_time_over_udp_is_within_1_percent_of_the_run_without_it
     // the observer and the law made of arming's cycles, which real time does not repeat
     // (two runs of it differ by 0.4-0.8 % in seat and heave displacement with or without
     // SecOC); from the full state, what is left between two runs is what SecOC changes.
-    // A run with a failsafe entry or an actuator-watchdog trip met a host stall (a command
-    // withheld for 25 cycles, or none for 20 ms), not SecOC: such a pair is run again, at
-    // most twice.
-    let pair = |attempt: usize| {
-        let run_one = |secoc: bool| {
-            let name = format!("secoc-rt-{}-{attempt}", if secoc { "on" } else { "off" });
-            let spec = hil::hil_run::HilRun {
-                measurements: "state".into(),
-                secoc,
-                ..udp_run(&name, false, 6.0)
-            };
-            hil::hil_run::run(
-                &spec,
-                hil::hil_run::choose_bus(Some("udp")).unwrap(),
-                |_| {},
-            )
-            .unwrap()
-        };
-        (run_one(false), run_one(true))
+    let spec = hil::hil_run::HilRun {
+        measurements: "state".into(),
+        ..udp_run("secoc-real-time", false, 6.0)
     };
-    let disturbed = |r: &hil::report::Report| {
-        r.faults.failsafe_entries > 0 || !r.faults.watchdog_trips_s.is_empty()
-    };
-    let mut attempts = 0;
-    let (plain, secoc) = loop {
-        attempts += 1;
-        let (plain, secoc) = pair(attempts);
-        if !(disturbed(&plain) || disturbed(&secoc)) {
-            break (plain, secoc);
-        }
-        eprintln!(
-            "pair {attempts} met a host stall: failsafe {} / {}, watchdog trips {:?} / {:?}",
-            plain.faults.failsafe_entries,
-            secoc.faults.failsafe_entries,
-            plain.faults.watchdog_trips_s,
-            secoc.faults.watchdog_trips_s
-        );
-        assert!(attempts < 3, "three pairs in a row met host stalls");
-    };
-    let (a, b) = (
-        serde_json::to_value(secoc.metrics).unwrap(),
-        serde_json::to_value(plain.metrics).unwrap(),
-    );
-    for o in ["seat", "heave", "pitch", "roll"] {
-        for k in ["rms_disp", "rms_acc"] {
-            let (with, without) = (a[o][k].as_f64().unwrap(), b[o][k].as_f64().unwrap());
-            let off = with / without - 1.0;
-            eprintln!(
-                "{o}.{k}: {with:.6} with SecOC, {without:.6} without ({:+.3} %)",
-                100.0 * off
-            );
-            assert!(off.abs() < 0.01, "{o}.{k}: {:+.3} %", 100.0 * off);
-        }
-    }
-    let verdicts = secoc.faults.secoc.clone().unwrap();
-    assert!(verdicts["accepted"] >= 2_900, "{verdicts:?}");
-    assert!(plain.faults.secoc.is_none());
+    secoc_within_1_percent_of_plain(&spec, "udp");
 }

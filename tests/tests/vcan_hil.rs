@@ -28,6 +28,8 @@ mod latency_json;
 mod relay;
 #[path = "util/restarts.rs"]
 mod restarts;
+#[path = "util/secoc_real_time.rs"]
+mod secoc_real_time;
 #[path = "util/sensor_faults.rs"]
 #[allow(dead_code)] // shared with `processes`, which starts suspd every way it offers
 mod sensor_faults;
@@ -42,6 +44,23 @@ const VM_REAL_TIME_RATE_HZ: f64 = 100.0;
 /// the cycles had one in a 20 s run; 10,000 reordered commands take 20,000).
 const SECOC_GATEWAY_RATE_HZ: f64 = 100.0;
 const SECOC_GATEWAY_SECONDS: f64 = 215.0;
+
+/// The release build's suspd and plant-emulator (`cargo build --release --bins`, which
+/// tests/run-all runs before the vcan suites), for the VM's comparisons in real time: the
+/// emulated (TCG) VM runs a debug cycle many times slower, and its timing is what two real
+/// time runs differ by (SecOC against plain at 100 Hz, 24 s: debug 0.15 and 0.83 % apart in
+/// two pairs, release 0.06-0.48 % in three).
+fn release_binaries() -> PathBuf {
+    let release = sibling_binaries().unwrap().with_file_name("release");
+    for name in ["suspd", "plant-emulator"] {
+        assert!(
+            release.join(name).exists(),
+            "no {name} in {}: cargo build --release --bins",
+            release.display()
+        );
+    }
+    release
+}
 
 fn spec(name: &str, lockstep: bool, duration: f64) -> HilRun {
     let out: PathBuf = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
@@ -134,6 +153,19 @@ fn lockstep_on_the_sensor_path_on_vcan0_matches_the_in_process_loop_byte_for_byt
     // The SENSOR group was on the wire, not STATE.
     let log = std::fs::read_to_string(sensor.out.join("can.log")).unwrap();
     assert!(log.contains(" vcan0 210#") && !log.contains(" vcan0 200#"));
+}
+
+#[test]
+#[ignore = "needs a real vcan0: run through tests/vcan-harness (tests/run-all does)"]
+fn hil_run_secoc_in_real_time_on_vcan0_is_within_1_percent_of_the_run_without_it() {
+    // The whole paper road at the VM's rate, from the release binaries, on the STATE path
+    // (as over UDP in `secoc`: from the full state what differs between two runs is SecOC).
+    let spec = HilRun {
+        rate_hz: Some(VM_REAL_TIME_RATE_HZ),
+        bin_dir: release_binaries(),
+        ..spec("vcan-secoc-real-time", false, 24.0)
+    };
+    secoc_real_time::secoc_within_1_percent_of_plain(&spec, "vcan0");
 }
 
 #[test]

@@ -1,0 +1,69 @@
+//! `hil run --secoc` in real time against the same run without SecOC, on any bus: the eight
+//! RMS figures within 1 %. A run with a failsafe entry or an actuator-watchdog trip met a
+//! host stall (a command withheld for 25 cycles, or none for 20 ms), not SecOC: such a pair
+//! is run again, at most twice (a third disturbed pair fails).
+
+use hil::hil_run::{run, HilRun};
+use hil::report::Report;
+
+/// Runs the pair from `spec` (its `secoc` and `out` set per run) on `bus` and asserts the 1 %.
+pub fn secoc_within_1_percent_of_plain(spec: &HilRun, bus: &str) {
+    let pair = |attempt: usize| {
+        let run_one = |secoc: bool| {
+            let name = format!("secoc-rt-{}-{attempt}", if secoc { "on" } else { "off" });
+            let out = spec.out.join(name);
+            let _ = std::fs::remove_dir_all(&out);
+            let this = HilRun {
+                secoc,
+                out,
+                ..spec.clone()
+            };
+            run(&this, hil::hil_run::choose_bus(Some(bus)).unwrap(), |_| {}).unwrap()
+        };
+        (run_one(false), run_one(true))
+    };
+    let disturbed =
+        |r: &Report| r.faults.failsafe_entries > 0 || !r.faults.watchdog_trips_s.is_empty();
+    let mut attempts = 0;
+    let (plain, secoc) = loop {
+        attempts += 1;
+        let (plain, secoc) = pair(attempts);
+        eprintln!(
+            "pair {attempts}: overruns {} / {}, failsafe {} / {}, watchdog trips {:?} / {:?}",
+            plain.faults.overruns,
+            secoc.faults.overruns,
+            plain.faults.failsafe_entries,
+            secoc.faults.failsafe_entries,
+            plain.faults.watchdog_trips_s,
+            secoc.faults.watchdog_trips_s
+        );
+        if !(disturbed(&plain) || disturbed(&secoc)) {
+            break (plain, secoc);
+        }
+        assert!(attempts < 3, "three pairs in a row met host stalls");
+    };
+    let (a, b) = (
+        serde_json::to_value(secoc.metrics).unwrap(),
+        serde_json::to_value(plain.metrics).unwrap(),
+    );
+    for o in ["seat", "heave", "pitch", "roll"] {
+        for k in ["rms_disp", "rms_acc"] {
+            let (with, without) = (a[o][k].as_f64().unwrap(), b[o][k].as_f64().unwrap());
+            let off = with / without - 1.0;
+            eprintln!(
+                "{o}.{k}: {with:.6} with SecOC, {without:.6} without ({:+.3} %)",
+                100.0 * off
+            );
+            assert!(off.abs() < 0.01, "{o}.{k}: {:+.3} %", 100.0 * off);
+        }
+    }
+    let verdicts = secoc.faults.secoc.clone().unwrap();
+    let seconds = spec.duration.expect("the pair's length");
+    let cycles = seconds * spec.rate_hz.unwrap_or(500.0);
+    // Every cycle on the road sends one command; a few may meet a stall.
+    assert!(
+        verdicts["accepted"] as f64 >= 0.96 * cycles,
+        "{verdicts:?} in {cycles} cycles"
+    );
+    assert!(plain.faults.secoc.is_none());
+}

@@ -111,17 +111,28 @@ fn a_control_cycle_on_the_sensor_path_with_its_estimates_logged_allocates_nothin
     let (sink, rows) = suspd::estimate_log::EstimateSink::bounded(4096);
     core.log_estimates(sink);
     let mut chassis = SensorEncoder::new();
+    // Slow sines with each sensor's noise on them (a fixed sequence, about its datasheet σ):
+    // without noise, a reading held for dozens of sets while the filter's prediction moves
+    // is a stuck sensor.
     let set = |chassis: &mut SensorEncoder, k: u64| {
         let s = (k as f64 * 0.013).sin();
+        // Uniform, σ `sigma`: splitmix64 of (set, sensor).
+        let noise = |i: u64, sigma: f64| {
+            let mut z = (k * 13 + i).wrapping_add(0x9E37_79B9_7F4A_7C15);
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            let unit = ((z ^ (z >> 31)) >> 40) as f64 / (1u64 << 24) as f64;
+            sigma * (2.0 * unit - 1.0) * 3f64.sqrt()
+        };
         chassis.encode(
             &Sensed {
-                deflection: [0.002 * s; 4],
-                hub_accel: [0.5 * s; 4],
-                body_accel: 0.1 * s,
-                pitch_rate: 0.01 * s,
-                roll_rate: -0.01 * s,
-                seat_accel: 0.1 * s,
-                seat_deflection: 0.001 * s,
+                deflection: std::array::from_fn(|c| 0.002 * s + noise(c as u64, 2e-4)),
+                hub_accel: std::array::from_fn(|c| 0.5 * s + noise(4 + c as u64, 0.1)),
+                body_accel: 0.1 * s + noise(8, 0.02),
+                pitch_rate: 0.01 * s + noise(9, 0.002),
+                roll_rate: -0.01 * s + noise(10, 0.002),
+                seat_accel: 0.1 * s + noise(11, 0.02),
+                seat_deflection: 0.001 * s + noise(12, 2e-4),
             },
             k as u32,
         )

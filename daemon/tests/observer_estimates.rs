@@ -53,28 +53,59 @@ struct Run {
     deflection_error: [f64; 4],
     /// (time, sensor) of every flag.
     flags: Vec<(f64, usize)>,
+    /// Each sensor's largest χ² window sum.
+    peak_sums: [f64; 13],
+    /// The same in the 100 ms from t = 3 s (where the measurements' faults start).
+    peak_sums_after_3_s: [f64; 13],
 }
 
 fn run(law: LawName, seconds: f64, fault: Option<&str>) -> Run {
+    run_on(law, 1, seconds, fault)
+}
+
+fn run_on(law: LawName, seed: u64, seconds: f64, fault: Option<&str>) -> Run {
+    run_with(
+        law,
+        RoadSpec::Iso8608('C'),
+        seed,
+        seconds,
+        fault,
+        SensorNoise::On,
+    )
+}
+
+fn run_with(
+    law: LawName,
+    road: RoadSpec,
+    seed: u64,
+    seconds: f64,
+    fault: Option<&str>,
+    noise: SensorNoise,
+) -> Run {
     let params = CarParams::default();
     let g = &params.geometry;
-    let road = RoadSpec::Iso8608('C')
+    let road = road
         .build(
             Drive {
                 speed: SPEED,
                 duration: seconds,
-                seed: 1,
+                seed,
             },
             g.cg_to_front_axle + g.cg_to_rear_axle,
         )
         .unwrap();
     let mut sim = Simulation::new(Car::new(params.clone()), road);
     let plan = FaultPlan::new(fault.iter().map(|f| f.parse().unwrap()).collect());
-    let mut sensors = SensorModel::new(&params.sensors, SensorNoise::On, plan);
+    let mut sensors = SensorModel::new(&params.sensors, noise, plan);
     let vehicle = Vehicle::default();
+    // The measurements below take other settings from $OBSERVER_TOML (an `[observer]`
+    // table's keys), to compare them.
+    let base: ObserverConfig = std::env::var("OBSERVER_TOML")
+        .map(|t| toml::from_str(&t).unwrap())
+        .unwrap_or_default();
     let config = ObserverConfig {
         fallback_speed: SPEED,
-        ..Default::default()
+        ..base
     };
     let mut observer = Observer::new(&config, &vehicle, DT).unwrap();
     let mut law = laws::build(law, &LawConfig::default(), &vehicle, DT).unwrap();
@@ -84,12 +115,22 @@ fn run(law: LawName, seconds: f64, fault: Option<&str>) -> Run {
     let (mut high_passed, mut last) = ([0.0; 16], [0.0; 16]);
     let (mut sq_error, mut sq_truth, mut sq_deflection) = ([0.0; 16], [0.0; 16], [0.0; 4]);
     let mut flags = Vec::new();
+    let mut peak_sums = [0.0f64; 13];
+    let mut peak_sums_after_3_s = [0.0f64; 13];
     let mut n = 0.0;
     for k in 0..(seconds / DT).round() as usize {
         let ideal = sense(&sim);
         let estimate = observer.step(Some(&reading(&sensors.read(&ideal, sim.time()))));
-        if let Change::Flagged(i) = estimate.change {
+        if let Change::Flagged(i) | Change::Frozen(i) = estimate.change {
             flags.push((sim.time(), i));
+        }
+        for (peak, sum) in peak_sums.iter_mut().zip(observer.chi2_sums()) {
+            *peak = peak.max(*sum);
+        }
+        if (3.0..3.1).contains(&sim.time()) {
+            for (peak, sum) in peak_sums_after_3_s.iter_mut().zip(observer.chi2_sums()) {
+                *peak = peak.max(*sum);
+            }
         }
         let command = law.step(&estimate.measurement, DT);
         observer.set_input(&command);
@@ -124,6 +165,8 @@ fn run(law: LawName, seconds: f64, fault: Option<&str>) -> Run {
         truth: sq_truth.map(|v| (v / n).sqrt()),
         deflection_error: sq_deflection.map(|v| (v / n).sqrt()),
         flags,
+        peak_sums,
+        peak_sums_after_3_s,
     }
 }
 
@@ -170,20 +213,128 @@ fn no_sensor_is_flagged_in_two_minutes_of_a_training_road() {
     assert!(r.flags.is_empty(), "{:?}", r.flags);
 }
 
+/// A fault `kind` on sensor `i` from t = 3 s: the first flag is that sensor's, within
+/// `within` seconds.
+fn first_flag_is_itself(i: usize, kind: &str, within: f64) {
+    let name = sensor::NAMES[i];
+    let r = run(
+        LawName::AnfsmcEqFixed,
+        3.0 + within + 0.1,
+        Some(&format!("{name}:{kind}@3")),
+    );
+    let first = r.flags.first().copied();
+    eprintln!("{name} {kind}: first flag {first:?}");
+    assert!(
+        first.is_some_and(|(t, s)| s == i && (3.0..=3.0 + within).contains(&t)),
+        "{name} {kind}: first flag {first:?}"
+    );
+}
+
 #[test]
 fn a_ride_height_reading_half_as_much_again_is_flagged_as_itself() {
-    // A 50 % gain error from t = 3 s at each corner: flagged within 0.2 s, and as that
-    // sensor. Under anfsmc-eq-fixed the fronts are flagged at once, the rears after 90 and
-    // 142 ms (0.83-0.86 s while the accelerometers' noise left out the unmodelled force).
-    // (Faults of other kinds are not all isolated yet; see the README.)
+    // A 50 % gain error at each corner: under anfsmc-eq-fixed the fronts are flagged at
+    // once, the rears after 58 and 24 ms (142 and 90 ms under the common threshold of 200;
+    // 0.83-0.86 s while the accelerometers' noise left out the unmodelled force).
     for corner in 0..4 {
-        let name = sensor::NAMES[sensor::RIDE + corner];
-        let r = run(LawName::AnfsmcEqFixed, 5.0, Some(&format!("{name}:gain@3")));
-        let first = r.flags.first().copied();
-        eprintln!("{name}: first flag {first:?}");
-        assert!(
-            first.is_some_and(|(t, s)| s == sensor::RIDE + corner && t - 3.0 <= 0.2),
-            "{name}: first flag {first:?}"
+        first_flag_is_itself(sensor::RIDE + corner, "gain", 0.2);
+    }
+}
+
+#[test]
+fn every_sensor_stuck_is_flagged_as_itself_within_100_ms() {
+    // Its reading frozen while the filter's prediction of it moves: 18 ms (nine repeats and
+    // the run's motion) for every sensor but the seat deflection (32 ms) in one run.
+    for i in 0..sensor::NAMES.len() {
+        first_flag_is_itself(i, "stuck", 0.1);
+    }
+}
+
+#[test]
+fn a_ride_height_bias_of_ten_sigma_is_flagged_as_itself_within_100_ms() {
+    // 2 ms at every corner (its first window sum over 100; never within 1 s at 200).
+    for corner in 0..4 {
+        first_flag_is_itself(sensor::RIDE + corner, "bias", 0.1);
+    }
+}
+
+#[test]
+fn ideal_sensors_are_never_called_stuck_at_rest_or_on_the_road() {
+    // Without noise a reading repeats whenever the car moves less than its DBC resolution
+    // in a cycle: at rest it always does, and that is no fault.
+    let flat: RoadSpec = "sine:1:0".parse().unwrap();
+    for (road, what) in [(flat, "at rest"), (RoadSpec::Iso8608('C'), "on the road")] {
+        let r = run_with(
+            LawName::AnfsmcEqFixed,
+            road,
+            1,
+            20.0,
+            None,
+            SensorNoise::Off,
         );
+        assert!(r.flags.is_empty(), "{what}: {:?}", r.flags);
+    }
+}
+
+#[test]
+#[ignore = "a measurement: prints how soon each sensor's faults are flagged (cargo test --release -p suspd --test observer_estimates -- --ignored --nocapture)"]
+fn measurement_how_soon_each_sensor_fault_is_flagged() {
+    let mut as_itself = 0;
+    let mut total = 0;
+    for (i, name) in sensor::NAMES.iter().enumerate() {
+        for kind in ["stuck", "bias", "gain"] {
+            let r = run(
+                LawName::AnfsmcEqFixed,
+                4.0,
+                Some(&format!("{name}:{kind}@3")),
+            );
+            let first = r.flags.iter().find(|(t, _)| *t >= 3.0).copied();
+            let early = r.flags.iter().filter(|(t, _)| *t < 3.0).count();
+            let verdict = match first {
+                Some((t, s)) if s == i && t - 3.0 <= 0.1 => {
+                    as_itself += 1;
+                    "ok"
+                }
+                Some((_, s)) if s == i => "late",
+                Some(_) => "other",
+                None => "none",
+            };
+            total += 1;
+            eprintln!(
+                "{name:>16} {kind:<5} {verdict:<5} own {:5.0} others {:5.0} {}{}",
+                r.peak_sums_after_3_s[i],
+                (0..13)
+                    .filter(|&j| j != i)
+                    .map(|j| r.peak_sums_after_3_s[j])
+                    .fold(0.0, f64::max),
+                first.map_or("-".into(), |(t, s)| format!(
+                    "{:6.0} ms as {}",
+                    1000.0 * (t - 3.0),
+                    sensor::NAMES[s]
+                )),
+                if early > 0 {
+                    format!("  ({early} flags before the fault)")
+                } else {
+                    String::new()
+                }
+            );
+        }
+    }
+    eprintln!("{as_itself} of {total} flagged as themselves within 100 ms");
+}
+
+#[test]
+#[ignore = "a measurement: false flags in ten minutes (cargo test --release -p suspd --test observer_estimates -- --ignored --nocapture)"]
+fn measurement_false_flags_in_ten_minutes_of_iso8608_c() {
+    for seed in [1, 101] {
+        for law in [LawName::AnfsmcEqFixed, LawName::Lqr] {
+            let r = run_on(law, seed, 600.0, None);
+            let named: Vec<(f64, &str)> = r
+                .flags
+                .iter()
+                .map(|(t, s)| (*t, sensor::NAMES[*s]))
+                .collect();
+            eprintln!("seed {seed} {law:?}: {} flags {named:?}", r.flags.len());
+            eprintln!("  peak window sums {:.0?}", r.peak_sums);
+        }
     }
 }

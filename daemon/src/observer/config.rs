@@ -49,6 +49,10 @@ pub struct ObserverConfig {
     /// The sum above which a sensor is flagged (χ² with `chi2_window` degrees of freedom
     /// would pass it with probability far below one in a billion).
     pub chi2_threshold: f64,
+    /// The ride heights' threshold: lower, since a rough stretch of road raises all four
+    /// corners (`chi2_peer_ratio` keeps that from a flag) and near the bump stops, where a
+    /// single-wheel bump raises one, there is no test (`chi2_pause_travel`).
+    pub chi2_ride_threshold: f64,
     /// A ride height or hub accelerometer is flagged only when its sum is also this many
     /// times every other corner's.
     pub chi2_peer_ratio: f64,
@@ -60,6 +64,12 @@ pub struct ObserverConfig {
     /// Cycles after a start or reset before the tests run: the filter starts from the car at
     /// rest on a flat road and needs this long to find the real one.
     pub chi2_start_cycles: u32,
+    /// Readings exactly equal to the one before, this many in a row, while the filter's
+    /// prediction of the sensor moves, flag it as stuck (0: no such test).
+    pub frozen_cycles: u32,
+    /// How far the prediction must move over such a run, in the sensor's σ plus its DBC
+    /// resolution.
+    pub frozen_motion: f64,
 }
 
 impl Default for ObserverConfig {
@@ -84,10 +94,13 @@ impl Default for ObserverConfig {
             fallback_speed: 20.0,
             chi2_window: 10,
             chi2_threshold: 200.0,
+            chi2_ride_threshold: 100.0,
             chi2_peer_ratio: 3.0,
             chi2_clear_cycles: 500,
             chi2_start_cycles: 500,
             chi2_pause_travel: 0.6,
+            frozen_cycles: 10,
+            frozen_motion: 1.0,
         }
     }
 }
@@ -111,6 +124,33 @@ impl ObserverConfig {
         Ok(fitted)
     }
 
+    /// Each sensor's σ, in the SENSOR group's signal order.
+    pub fn sensor_noise(&self) -> [f64; super::model::NY] {
+        let ride = self.ride_height_noise;
+        let hub = self.hub_accel_noise;
+        [
+            ride,
+            ride,
+            ride,
+            ride,
+            hub,
+            hub,
+            hub,
+            hub,
+            self.body_accel_noise,
+            self.gyro_noise,
+            self.gyro_noise,
+            self.seat_accel_noise,
+            ride,
+        ]
+    }
+
+    /// How far each sensor's prediction must move over a frozen run.
+    pub fn frozen_motion_per_sensor(&self) -> [f64; super::model::NY] {
+        let sigma = self.sensor_noise();
+        std::array::from_fn(|i| self.frozen_motion * (sigma[i] + super::model::RESOLUTION[i]))
+    }
+
     /// The first value that cannot be used, as `(key, value, rule)`.
     pub fn check(&self) -> Result<(), (&'static str, f64, &'static str)> {
         let positive = [
@@ -128,8 +168,10 @@ impl ObserverConfig {
             ("seat_accel_noise", self.seat_accel_noise),
             ("fallback_speed", self.fallback_speed),
             ("chi2_threshold", self.chi2_threshold),
+            ("chi2_ride_threshold", self.chi2_ride_threshold),
             ("chi2_peer_ratio", self.chi2_peer_ratio),
             ("chi2_pause_travel", self.chi2_pause_travel),
+            ("frozen_motion", self.frozen_motion),
         ];
         for (key, v) in positive {
             if !(v.is_finite() && v > 0.0) {

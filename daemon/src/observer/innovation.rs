@@ -1,8 +1,9 @@
 //! χ² tests on each sensor's normalised innovation: the sum of ν²/S over a sliding window of
-//! cycles. A sensor is flagged when its sum passes the threshold and, for the sensors fitted
-//! at all four corners (ride heights, hub accelerometers), also stands `peer_ratio` times
-//! above every other corner's: a rough road the linear model follows less well raises all
-//! four together, a faulty sensor raises its own. The largest such sum is flagged, one per
+//! cycles. A sensor is flagged when its sum passes the threshold (the ride heights: their
+//! own, lower one) and, for the sensors fitted at all four corners (ride heights, hub
+//! accelerometers), also stands `peer_ratio` times above every other corner's: a rough road
+//! the linear model follows less well raises all four together, a faulty sensor raises its
+//! own. A sensor whose reading froze ([`super::frozen`]) is flagged through here too. The largest such sum is flagged, one per
 //! cycle, and left out of the update; after a flag every window starts again, since the
 //! innovations that follow come from another gain. A flagged sensor is used again once its
 //! sum has stayed below the threshold for the configured run of cycles.
@@ -21,6 +22,7 @@ pub struct InnovationMonitor {
     filled: usize,
     sums: [f64; NY],
     threshold: f64,
+    ride_threshold: f64,
     peer_ratio: f64,
     clear_cycles: u32,
     start_cycles: u32,
@@ -37,17 +39,21 @@ pub enum Change {
     None,
     /// This sensor is flagged from now on.
     Flagged(usize),
+    /// This sensor's reading is frozen while the car moves: flagged from now on.
+    Frozen(usize),
     /// This sensor is used again.
     Cleared(usize),
 }
 
 impl InnovationMonitor {
-    /// Windows of `window` cycles (at least one), flag above `threshold` (and `peer_ratio`
-    /// times the other corners), clear after `clear_cycles` below it; no test in the first
-    /// `start_cycles` after a start or reset.
+    /// Windows of `window` cycles (at least one), flag above `threshold` (the ride heights
+    /// above `ride_threshold`; the sensors with peers only at `peer_ratio` times the other
+    /// corners), clear after `clear_cycles` below it; no test in the first `start_cycles`
+    /// after a start or reset.
     pub fn new(
         window: usize,
         threshold: f64,
+        ride_threshold: f64,
         peer_ratio: f64,
         clear_cycles: u32,
         start_cycles: u32,
@@ -58,6 +64,7 @@ impl InnovationMonitor {
             filled: 0,
             sums: [0.0; NY],
             threshold,
+            ride_threshold,
             peer_ratio,
             clear_cycles,
             start_cycles,
@@ -83,20 +90,49 @@ impl InnovationMonitor {
         &self.sums
     }
 
-    /// Sensor `i` against the same sensor at the other corners (sensors without such peers
-    /// always stand out).
-    fn stands_out(&self, i: usize) -> bool {
+    /// Flags sensor `i` on another test's finding (its reading frozen): left out of the
+    /// update and cleared as a χ² flag is.
+    pub fn flag_frozen(&mut self, i: usize) -> Change {
+        self.flagged[i] = true;
+        self.below[i] = 0;
+        self.flags[i] = self.flags[i].saturating_add(1);
+        self.restart_windows();
+        Change::Frozen(i)
+    }
+
+    /// A flagged sensor whose reading is still frozen: its run below the threshold starts
+    /// again, so it is not used again while it stays frozen.
+    pub fn hold(&mut self, i: usize) {
+        self.below[i] = 0;
+    }
+
+    /// The first of sensor `i`'s corner group (ride heights, hub accelerometers), if it has one.
+    fn peers(i: usize) -> Option<usize> {
         use super::model::sensor::{HUB, RIDE};
-        let group = if (RIDE..RIDE + 4).contains(&i) {
-            RIDE
-        } else if (HUB..HUB + 4).contains(&i) {
-            HUB
+        [RIDE, HUB]
+            .into_iter()
+            .find(|group| (*group..*group + 4).contains(&i))
+    }
+
+    /// Sensor `i`'s sum is over its threshold and, with peers, `peer_ratio` times every other
+    /// corner's.
+    fn stands_out(&self, i: usize) -> bool {
+        self.over(i)
+            && Self::peers(i).is_none_or(|group| {
+                (group..group + 4)
+                    .filter(|&j| j != i)
+                    .all(|j| self.sums[i] > self.peer_ratio * self.sums[j])
+            })
+    }
+
+    fn over(&self, i: usize) -> bool {
+        use super::model::sensor::RIDE;
+        let threshold = if (RIDE..RIDE + 4).contains(&i) {
+            self.ride_threshold
         } else {
-            return true;
+            self.threshold
         };
-        (group..group + 4)
-            .filter(|&j| j != i)
-            .all(|j| self.sums[i] > self.peer_ratio * self.sums[j])
+        self.sums[i] > threshold
     }
 
     fn restart_windows(&mut self) {
@@ -133,9 +169,9 @@ impl InnovationMonitor {
         self.started = 0;
     }
 
-    /// One cycle's innovations `nu` with their variances; `tested` marks the sensors that
-    /// take part (the car's fitted sensors).
-    pub fn observe(&mut self, nu: &[f64; NY], variance: &[f64; NY], tested: &[bool; NY]) -> Change {
+    /// One cycle's normalised squared innovations `z2`; `tested` marks the sensors that take
+    /// part (the car's fitted sensors); no new flag unless `may_flag`.
+    pub fn observe(&mut self, z2: &[f64; NY], tested: &[bool; NY], may_flag: bool) -> Change {
         if self.started < self.start_cycles {
             self.started += 1;
             return Change::None;
@@ -143,11 +179,7 @@ impl InnovationMonitor {
         let len = self.window.len();
         let slot = &mut self.window[self.next];
         for i in 0..NY {
-            let z = if tested[i] {
-                nu[i] * nu[i] / variance[i]
-            } else {
-                0.0
-            };
+            let z = if tested[i] { z2[i] } else { 0.0 };
             // A non-finite reading would poison the sum for good: count it as far out.
             let z = if z.is_finite() { z } else { self.threshold };
             self.sums[i] += z - slot[i];
@@ -160,7 +192,7 @@ impl InnovationMonitor {
         }
         let mut worst: Option<usize> = None;
         for i in (0..NY).filter(|&i| tested[i]) {
-            let over = self.sums[i] > self.threshold;
+            let over = self.over(i);
             if self.flagged[i] {
                 self.below[i] = if over {
                     0
@@ -169,7 +201,7 @@ impl InnovationMonitor {
                 };
                 continue;
             }
-            if over && self.stands_out(i) && worst.is_none_or(|w| self.sums[i] > self.sums[w]) {
+            if may_flag && self.stands_out(i) && worst.is_none_or(|w| self.sums[i] > self.sums[w]) {
                 worst = Some(i);
             }
         }

@@ -11,6 +11,7 @@
 //! picked by the nearest speed.
 
 pub mod config;
+pub mod frozen;
 pub mod gains;
 pub mod innovation;
 pub mod model;
@@ -19,6 +20,7 @@ pub mod riccati;
 use nalgebra::SVector;
 
 pub use config::ObserverConfig;
+use frozen::FrozenReadings;
 use gains::{Gain, GainError, GainSet};
 use innovation::{Change, InnovationMonitor};
 use model::{DiscreteModel, NX, NY};
@@ -104,6 +106,7 @@ pub struct Observer {
     carry: SVector<f64, NX>,
     input: SVector<f64, M>,
     monitor: InnovationMonitor,
+    frozen: FrozenReadings,
     nominal_damping: f64,
     pause_deflection: f64,
     deflection_rate: [[f64; 8]; 4],
@@ -140,10 +143,12 @@ impl Observer {
             monitor: InnovationMonitor::new(
                 config.chi2_window,
                 config.chi2_threshold,
+                config.chi2_ride_threshold,
                 config.chi2_peer_ratio,
                 config.chi2_clear_cycles,
                 config.chi2_start_cycles,
             ),
+            frozen: FrozenReadings::new(config.frozen_cycles, config.frozen_motion_per_sensor()),
             nominal_damping: vehicle.damping,
             pause_deflection: config.chi2_pause_travel * vehicle.rattle_space,
             deflection_rate: std::array::from_fn(|c| corner_gradient(vehicle, c)),
@@ -185,6 +190,7 @@ impl Observer {
         self.carry = SVector::zeros();
         self.input = SVector::zeros();
         self.monitor.reset();
+        self.frozen.restart();
     }
 
     /// Sensors flagged now, in [`model::sensor`] order.
@@ -263,23 +269,41 @@ impl Observer {
         if periods > GAP_TEST_PAUSE_PERIODS {
             self.monitor.after_gap(periods);
         }
+        if periods != 1 {
+            // Readings a period apart are compared for a frozen one; these are not.
+            self.frozen.restart();
+        }
         let predicted = design.model.c * prior;
         let nu: [f64; NY] = std::array::from_fn(|i| y[i] - predicted[i]);
         let fitted = design.model.fitted;
+        let unflagged: [bool; NY] =
+            std::array::from_fn(|i| fitted[i] && !self.monitor.flagged()[i]);
+        let frozen = self
+            .frozen
+            .observe(y, &std::array::from_fn(|i| predicted[i]), &unflagged);
         let variance = match self.gain() {
             Some(g) => g.innovation_variance,
             None => design.gains.all.innovation_variance,
         };
+        let z2: [f64; NY] = std::array::from_fn(|i| nu[i] * nu[i] / variance[i]);
         // Near the bump stops the linear model is not the car: no test there.
         let near_stops = y[model::sensor::RIDE..model::sensor::RIDE + 4]
             .iter()
             .any(|d| d.abs() > self.pause_deflection);
-        let change = if near_stops {
+        let freezing = (0..NY).any(|i| unflagged[i] && self.frozen.is_freezing(i));
+        let change = if let Some(i) = frozen {
+            self.monitor.flag_frozen(i)
+        } else if near_stops {
             self.monitor.pause();
             Change::None
         } else {
-            self.monitor.observe(&nu, &variance, &fitted)
+            self.monitor.observe(&z2, &fitted, !freezing)
         };
+        for i in 0..NY {
+            if self.monitor.flagged()[i] && self.frozen.is_frozen(i) {
+                self.monitor.hold(i);
+            }
+        }
         let (status, gain) = match self.gain() {
             Some(g) => (EstimateStatus::Updated, g),
             // The loop is in failsafe: the full gain on every sensor keeps the filter stable

@@ -98,7 +98,7 @@ pub struct DiscreteModel {
 }
 
 /// DBC resolutions of the SENSOR signals: quantisation adds step²/12 to each variance.
-const RESOLUTION: [f64; NY] = [
+pub const RESOLUTION: [f64; NY] = [
     1e-4, 1e-4, 1e-4, 1e-4, 0.05, 0.05, 0.05, 0.05, 0.005, 0.001, 0.001, 0.005, 1e-4,
 ];
 
@@ -245,21 +245,7 @@ impl DiscreteModel {
         let force_variance = config.unmodelled_force.powi(2);
         let qd = phi * upper + gamma_f * gamma_f.transpose() * force_variance;
         let qd = 0.5 * (qd + qd.transpose());
-        let sigma = [
-            config.ride_height_noise,
-            config.ride_height_noise,
-            config.ride_height_noise,
-            config.ride_height_noise,
-            config.hub_accel_noise,
-            config.hub_accel_noise,
-            config.hub_accel_noise,
-            config.hub_accel_noise,
-            config.body_accel_noise,
-            config.gyro_noise,
-            config.gyro_noise,
-            config.seat_accel_noise,
-            config.ride_height_noise,
-        ];
+        let sigma = config.sensor_noise();
         let own = MatR::from_fn(|i, j| {
             if i == j {
                 sigma[i].powi(2) + RESOLUTION[i].powi(2) / 12.0

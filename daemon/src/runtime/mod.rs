@@ -270,6 +270,10 @@ fn telemetry_loop(events: Receiver<Telemetry>) {
                 sensor = sensor::NAMES[i],
                 "sensor flagged by its innovation test: left out of the observer's update"
             ),
+            Telemetry::SensorTest(Change::Frozen(i)) => tracing::warn!(
+                sensor = sensor::NAMES[i],
+                "sensor stuck (its reading frozen while the car moves): left out of the observer's update"
+            ),
             Telemetry::SensorTest(Change::Cleared(i)) => tracing::info!(
                 sensor = sensor::NAMES[i],
                 "sensor cleared: used by the observer again"

@@ -18,6 +18,9 @@ use suspd::config::Measurements;
 use suspd::laws::LawName;
 use suspension_dbc::{CmdMode, Message};
 
+#[path = "util/flagged.rs"]
+mod flagged;
+use flagged::{assert_flagged_within_50_steps, estimate_statuses};
 #[path = "util/foreign_frames.rs"]
 mod foreign_frames;
 #[path = "util/latency_json.rs"]
@@ -324,21 +327,6 @@ fn bursty_run_stays_in_control(name: &str, fault: &str, suspd_config: Option<Pat
 }
 
 /// The estimate log's rows from `first_step` on: (step, status).
-fn estimate_statuses(dir: &Path, first_step: u64) -> Vec<(u64, String)> {
-    let mut reader = csv::Reader::from_path(dir.join("estimates.csv")).unwrap();
-    let headers = reader.headers().unwrap().clone();
-    let column = |name: &str| headers.iter().position(|h| h == name).unwrap();
-    let (step, status) = (column("step"), column("status"));
-    reader
-        .records()
-        .map(|r| {
-            let r = r.unwrap();
-            (r[step].parse().unwrap(), r[status].to_string())
-        })
-        .filter(|(k, _)| *k >= first_step)
-        .collect()
-}
-
 /// A real-time run of 2.5 s over UDP with one wire fault; the report.
 fn run_with_injected(name: &str, fault: &str) -> serde_json::Value {
     let run_spec = HilRun {
@@ -431,13 +419,20 @@ fn each_wire_fault_injected_over_udp_is_counted_as_its_kind() {
 #[test]
 fn sensor_faults_injected_in_a_real_time_run_over_udp_are_flagged_within_100_ms() {
     let _serial = serial();
-    // One fault of each kind the observer isolates within 100 ms on a rough road (a stuck
-    // and a 50 % gain ride height, a 10 σ bias step on the seat deflection; see the
-    // README's sweep), from t = 3 s of iso8608:C. On the default car no sensor can be
-    // left out, so the flag means failsafe: the estimate log's first unobservable row.
+    // Faults the observer isolates within 100 ms on a rough road (see the README's sweep):
+    // a sensor of each kind stuck, a 50 % gain ride height, 10 σ bias steps on a ride
+    // height and the seat deflection, from t = 3 s of iso8608:C. On the default car no
+    // sensor can be left out, so the flag means failsafe: the estimate log's first
+    // unobservable row.
     for (name, fault) in [
         ("stuck", "ride_fr:stuck@3"),
+        ("hub-stuck", "hub_rl:stuck@3"),
+        ("body-accel-stuck", "body_accel:stuck@3"),
+        ("gyro-stuck", "pitch_rate:stuck@3"),
+        ("seat-accel-stuck", "seat_accel:stuck@3"),
+        ("seat-deflection-stuck", "seat_deflection:stuck@3"),
         ("gain", "ride_fr:gain@3"),
+        ("ride-bias", "ride_rl:bias@3"),
         ("bias", "seat_deflection:bias@3"),
     ] {
         let run_spec = HilRun {
@@ -449,22 +444,7 @@ fn sensor_faults_injected_in_a_real_time_run_over_udp_are_flagged_within_100_ms(
         let report =
             serde_json::to_value(run(&run_spec, choose_bus(Some("udp")).unwrap(), |_| {}).unwrap())
                 .unwrap();
-        let flagged = report["faults"]["rejected_by_kind"]["SensorFlagged"]
-            .as_u64()
-            .unwrap();
-        let fault_step = 1500;
-        let rows = estimate_statuses(&run_spec.out, 1);
-        let first = rows
-            .iter()
-            .find(|(_, status)| status == "unobservable")
-            .map(|(k, _)| *k);
-        eprintln!("{fault}: {flagged} flags, first unobservable estimate at step {first:?}");
-        assert!(flagged >= 1, "{fault}: not flagged: {}", report["faults"]);
-        let first = first.unwrap_or(u64::MAX);
-        assert!(
-            (fault_step..=fault_step + 50).contains(&first),
-            "{fault}: first unobservable estimate at step {first}, the fault from {fault_step}"
-        );
+        assert_flagged_within_50_steps(&report, &run_spec.out, fault, 1500);
     }
 }
 

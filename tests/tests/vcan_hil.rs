@@ -20,6 +20,8 @@ use suspd::laws::LawName;
 
 #[path = "util/can_receivers.rs"]
 mod can_receivers;
+#[path = "util/flagged.rs"]
+mod flagged;
 #[path = "util/foreign_frames.rs"]
 mod foreign_frames;
 #[path = "util/latency_json.rs"]
@@ -166,6 +168,26 @@ fn hil_run_secoc_in_real_time_on_vcan0_is_within_1_percent_of_the_run_without_it
         ..spec("vcan-secoc-real-time", false, 24.0)
     };
     secoc_real_time::secoc_within_1_percent_of_plain(&spec, "vcan0");
+}
+
+#[test]
+#[ignore = "needs a real vcan0: run through tests/vcan-harness (tests/run-all does)"]
+fn a_stuck_hub_accelerometer_on_vcan0_is_flagged_within_100_ms() {
+    // In lockstep (the car's own time at 500 Hz, which the VM cannot keep in real time): the
+    // emulator's sensors on the wire, the fault from t = 3 s of iso8608:C, suspd's observer.
+    let fault = "hub_rl:stuck@3";
+    let run_spec = HilRun {
+        measurements: "sensor".into(),
+        road: "iso8608:C".into(),
+        controller: "anfsmc-eq-fixed".into(),
+        sensor_faults: vec![fault.into()],
+        ..spec("vcan-sensor-fault", true, 4.0)
+    };
+    let report =
+        serde_json::to_value(run(&run_spec, choose_bus(Some("vcan0")).unwrap(), |_| {}).unwrap())
+            .unwrap();
+    assert_eq!(report["bus"], "SocketCAN vcan0");
+    flagged::assert_flagged_within_50_steps(&report, &run_spec.out, fault, 1500);
 }
 
 #[test]

@@ -3,10 +3,11 @@
 //! own, lower one) and, for the sensors fitted at all four corners (ride heights, hub
 //! accelerometers), also stands `peer_ratio` times above every other corner's: a rough road
 //! the linear model follows less well raises all four together, a faulty sensor raises its
-//! own. A sensor whose reading froze ([`super::frozen`]) is flagged through here too. The largest such sum is flagged, one per
-//! cycle, and left out of the update; after a flag every window starts again, since the
-//! innovations that follow come from another gain. A flagged sensor is used again once its
-//! sum has stayed below the threshold for the configured run of cycles.
+//! own. The largest such sum is flagged, one per cycle, and left out of the update; after a
+//! flag every window starts again, since the innovations that follow come from another gain.
+//! A flagged sensor is used again once its sum has stayed below the threshold for the
+//! configured run of cycles. A sensor whose reading froze ([`super::frozen`]) is flagged
+//! through here too.
 
 use super::model::NY;
 

@@ -55,6 +55,21 @@ fn map_io(iface: &str, context: &str, e: io::Error) -> BusError {
     }
 }
 
+/// A raw socket's receive buffer. vcan delivers a burst at memory speed, and at the default
+/// (net.core.rmem_default, 208 KiB: some 200 CAN FD frames) a reader held up for a few
+/// milliseconds in an emulated VM lost frames without a word (an authenticated command among
+/// them, which stalled a lockstep run).
+const RECV_BUFFER_BYTES: usize = 1 << 20;
+
+/// [`RECV_BUFFER_BYTES`], past net.core.rmem_max where permitted (CAP_NET_ADMIN), else as
+/// much as rmem_max allows; a socket that refuses both keeps the default.
+fn enlarge_recv_buffer(socket: &socket2::Socket) {
+    use nix::sys::socket::{setsockopt, sockopt};
+    if setsockopt(socket, sockopt::RcvBufForce, &RECV_BUFFER_BYTES).is_err() {
+        let _ = socket.set_recv_buffer_size(RECV_BUFFER_BYTES);
+    }
+}
+
 impl SocketCanTransport {
     /// Opens a raw socket on `iface` with kernel RX timestamps and error frames enabled.
     pub fn open(iface: &str) -> Result<Self, BusError> {
@@ -68,6 +83,7 @@ impl SocketCanTransport {
         socket
             .set_write_timeout(WRITE_TIMEOUT)
             .map_err(|e| map_io(iface, "set write timeout", e))?;
+        enlarge_recv_buffer(socket.as_raw_socket());
         Ok(Self {
             socket,
             iface: iface.to_string(),

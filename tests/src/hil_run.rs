@@ -169,12 +169,8 @@ impl SecocFiles {
 /// Which bus the two processes share: (suspd's spec, the emulator's spec, a description).
 pub fn choose_bus(requested: Option<&str>) -> Result<(String, String, String)> {
     let udp = || -> Result<(String, String, String)> {
-        let bind = || {
-            std::net::UdpSocket::bind("127.0.0.1:0")
-                .and_then(|s| s.local_addr())
-                .map_err(io("cannot take a loopback UDP port"))
-        };
-        let (a, b) = (bind()?, bind()?);
+        let (a, b) =
+            crate::ports::loopback_udp_pair().map_err(io("cannot take loopback UDP ports"))?;
         Ok((
             format!("udp:{a},{b}"),
             format!("udp:{b},{a}"),

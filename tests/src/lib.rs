@@ -36,6 +36,7 @@ pub mod numbered;
 pub mod paper;
 pub mod pareto;
 pub mod plot;
+pub mod ports;
 pub mod progress;
 pub mod realtime;
 pub mod report;

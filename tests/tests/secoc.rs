@@ -220,11 +220,7 @@ fn hil_run_secoc_lockstep_over_udp_is_byte_identical_to_the_in_process_loop() {
 
 /// A free UDP port on loopback.
 fn free_port() -> u16 {
-    std::net::UdpSocket::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
+    hil::ports::loopback_udp_pair().unwrap().0.port()
 }
 
 /// Records suspd's authenticated commands, and puts one recorded earlier before each

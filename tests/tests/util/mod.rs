@@ -1,7 +1,7 @@
 //! Running the bench's binaries as child processes, with everything printed on failure.
 
 use std::io::{BufRead, BufReader, Read};
-use std::net::{SocketAddr, UdpSocket};
+use std::net::SocketAddr;
 use std::process::{ChildStdout, Command, Stdio};
 
 use hil::child::Reaped;
@@ -94,7 +94,5 @@ impl Peer {
 
 /// Two free loopback UDP addresses.
 pub fn free_udp_pair() -> (SocketAddr, SocketAddr) {
-    let a = UdpSocket::bind("127.0.0.1:0").expect("bind loopback");
-    let b = UdpSocket::bind("127.0.0.1:0").expect("bind loopback");
-    (a.local_addr().expect("addr"), b.local_addr().expect("addr"))
+    hil::ports::loopback_udp_pair().expect("loopback UDP ports")
 }

@@ -155,6 +155,13 @@ fn a_bad_configuration_is_one_line_naming_the_key() {
         ),
         (
             ObserverConfig {
+                position_high_pass: -0.2,
+                ..Default::default()
+            },
+            "observer.position_high_pass = -0.2: must be a finite number, zero or above",
+        ),
+        (
+            ObserverConfig {
                 sensors: vec!["ride_fl".into(), "lidar".into()],
                 ..Default::default()
             },

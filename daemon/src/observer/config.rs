@@ -70,6 +70,9 @@ pub struct ObserverConfig {
     /// How far the prediction must move over such a run, in the sensor's σ plus its DBC
     /// resolution.
     pub frozen_motion: f64,
+    /// Hz: the body's heave, pitch and roll positions the laws get are the filter's rates
+    /// integrated and high-passed at this corner (0: the filter's own positions).
+    pub position_high_pass: f64,
 }
 
 impl Default for ObserverConfig {
@@ -101,6 +104,7 @@ impl Default for ObserverConfig {
             chi2_pause_travel: 0.6,
             frozen_cycles: 10,
             frozen_motion: 1.0,
+            position_high_pass: 0.0,
         }
     }
 }
@@ -177,6 +181,13 @@ impl ObserverConfig {
             if !(v.is_finite() && v > 0.0) {
                 return Err((key, v, "must be a finite number above zero"));
             }
+        }
+        if !(self.position_high_pass.is_finite() && self.position_high_pass >= 0.0) {
+            return Err((
+                "position_high_pass",
+                self.position_high_pass,
+                "must be a finite number, zero or above",
+            ));
         }
         if !(1..=1000).contains(&self.chi2_window) {
             return Err((

@@ -15,6 +15,7 @@ pub mod frozen;
 pub mod gains;
 pub mod innovation;
 pub mod model;
+pub mod rate_positions;
 pub mod riccati;
 
 use nalgebra::SVector;
@@ -24,6 +25,7 @@ use frozen::FrozenReadings;
 use gains::{Gain, GainError, GainSet};
 use innovation::{Change, InnovationMonitor};
 use model::{DiscreteModel, NX, NY};
+use rate_positions::RatePositions;
 
 use crate::design_model::{corner_gradient, M};
 use crate::measurement::{Command, CornerMode, Measurement};
@@ -107,6 +109,7 @@ pub struct Observer {
     input: SVector<f64, M>,
     monitor: InnovationMonitor,
     frozen: FrozenReadings,
+    rate_positions: RatePositions,
     nominal_damping: f64,
     pause_deflection: f64,
     deflection_rate: [[f64; 8]; 4],
@@ -149,6 +152,7 @@ impl Observer {
                 config.chi2_start_cycles,
             ),
             frozen: FrozenReadings::new(config.frozen_cycles, config.frozen_motion_per_sensor()),
+            rate_positions: RatePositions::new(vehicle, config.position_high_pass, dt),
             nominal_damping: vehicle.damping,
             pause_deflection: config.chi2_pause_travel * vehicle.rattle_space,
             deflection_rate: std::array::from_fn(|c| corner_gradient(vehicle, c)),
@@ -191,6 +195,7 @@ impl Observer {
         self.input = SVector::zeros();
         self.monitor.reset();
         self.frozen.restart();
+        self.rate_positions.reset();
     }
 
     /// Sensors flagged now, in [`model::sensor`] order.
@@ -242,6 +247,7 @@ impl Observer {
                 self.x = self.predicted();
                 self.carry = SVector::zeros();
                 self.predicted_cycles += 1;
+                self.rate_positions.advance(&self.car_states(), 1);
                 self.estimate(EstimateStatus::Predicted, Change::None)
             }
         }
@@ -314,11 +320,17 @@ impl Observer {
         let (correction, carry) = (gain.k * nu, gain.l * nu);
         self.x = prior + correction;
         self.carry = carry;
+        self.rate_positions.advance(&self.car_states(), periods);
         self.estimate(status, change)
     }
 
+    fn car_states(&self) -> [f64; 16] {
+        std::array::from_fn(|i| self.x[i])
+    }
+
     fn estimate(&self, status: EstimateStatus, change: Change) -> Estimate {
-        let x: [f64; 16] = std::array::from_fn(|i| self.x[i]);
+        let mut x = self.car_states();
+        self.rate_positions.apply(&mut x);
         Estimate {
             measurement: Measurement::from_state_vector(&x),
             status,

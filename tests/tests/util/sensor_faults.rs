@@ -365,6 +365,7 @@ pub fn link_down_and_up(
 ) -> Vec<SuspdState> {
     let mut chassis = Chassis::until_active(bus);
     chassis.fall_silent(Duration::from_millis(50));
+    let heard_before_outage = chassis.heard.command_counter_steps.len();
     set_link(false, &mut *chassis.bus);
     std::thread::sleep(span);
     // `set_link(true)` gets the chassis's bus: an interface created again needs binding
@@ -389,9 +390,17 @@ pub fn link_down_and_up(
         true => gaps.len() <= 1 && gaps.iter().all(|s| **s == 2),
         false => gaps.is_empty(),
     };
+    // Where each was, counted in commands from the first one heard after the outage.
+    let at: Vec<(i64, u8)> = steps
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| **s != 1)
+        .map(|(k, s)| (k as i64 - heard_before_outage as i64, *s))
+        .collect();
     assert!(
         allowed,
-        "corner command counter steps other than 1: {gaps:?}"
+        "corner command counter steps other than 1: {gaps:?} (at, step: {at:?}; {} commands heard in all)",
+        steps.len() + 1
     );
     chassis.heard.states.clone()
 }

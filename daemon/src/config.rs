@@ -261,9 +261,10 @@ pub enum ConfigError {
         /// Which key, which line.
         message: String,
     },
-    /// An observer configuration that cannot observe the car, or a bad value in it.
+    /// An observer configuration that cannot observe the car, or a bad value in it (in the
+    /// message, so not also a source: `suspd: {e:#}` would say it twice).
     #[error("config: {0}")]
-    Observer(#[from] crate::observer::ObserverError),
+    Observer(crate::observer::ObserverError),
     /// A value the daemon cannot run with.
     #[error("config: {key} = {value}: {rule}")]
     Invalid {
@@ -274,6 +275,12 @@ pub enum ConfigError {
         /// What it must be.
         rule: String,
     },
+}
+
+impl From<crate::observer::ObserverError> for ConfigError {
+    fn from(e: crate::observer::ObserverError) -> Self {
+        ConfigError::Observer(e)
+    }
 }
 
 fn invalid(key: &str, value: impl std::fmt::Display, rule: &str) -> ConfigError {
@@ -474,7 +481,7 @@ mod tests {
         Config::from_toml(text, "test.toml")
             .and_then(Config::check)
             .map(|_| ())
-            .map_err(|e| e.to_string())
+            .map_err(|e| format!("{:#}", anyhow::Error::from(e)))
     }
 
     #[test]
@@ -533,7 +540,8 @@ mod tests {
             ("[observer]\nroad_brake = 0.01\n", "unknown field `road_brake`"),
         ] {
             let error = validated(&format!("{sensor}{extra}")).unwrap_err();
-            assert!(error.contains(says), "{extra}: {error}");
+            assert_eq!(error.matches(says).count(), 1, "{extra}: {error}");
+            assert_eq!(error.matches("did not converge").count(), error.contains("Riccati") as usize, "{error}");
             assert!(!error.contains('\n'), "{error}");
         }
         let error = validated("[daemon]\nmeasurements = \"radar\"\n").unwrap_err();

@@ -66,12 +66,12 @@ pub enum RunError {
         timeout: Duration,
     },
     /// An output file could not be written.
-    #[error("cannot write {path}: {source}")]
+    #[error("cannot write {path}: {cause}")]
     Write {
         /// The file or directory.
         path: PathBuf,
-        /// The OS error.
-        source: std::io::Error,
+        /// The OS error (in the message, so not also a source: a chain would say it twice).
+        cause: std::io::Error,
     },
     /// A states.csv row could not be written.
     #[error("states.csv: {0}")]
@@ -85,9 +85,9 @@ pub enum RunError {
 }
 
 fn write_error(path: &Path) -> impl FnOnce(std::io::Error) -> RunError + '_ {
-    move |source| RunError::Write {
+    move |cause| RunError::Write {
         path: path.to_path_buf(),
-        source,
+        cause,
     }
 }
 
@@ -635,7 +635,7 @@ fn send_due(
 fn write_json(path: &Path, value: &impl Serialize) -> Result<(), RunError> {
     let text = serde_json::to_string_pretty(value).map_err(|e| RunError::Write {
         path: path.to_path_buf(),
-        source: e.into(),
+        cause: e.into(),
     })?;
     std::fs::write(path, text + "\n").map_err(write_error(path))
 }

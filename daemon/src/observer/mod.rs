@@ -59,13 +59,13 @@ pub enum ObserverError {
     UnknownSensor(#[from] config::UnknownSensor),
     /// The sensors cannot observe the car at some speed of the table.
     #[error(
-        "observer: at {speed} m/s {source}: these sensors and noise figures cannot observe the car"
+        "observer: at {speed} m/s {cause}: these sensors and noise figures cannot observe the car"
     )]
     Design {
         /// m/s.
         speed: f64,
-        /// What failed.
-        source: GainError,
+        /// What failed (in the message, so not also a source: a chain would say it twice).
+        cause: GainError,
     },
 }
 
@@ -128,8 +128,8 @@ impl Observer {
             .iter()
             .map(|&speed| {
                 let model = DiscreteModel::new(vehicle, config, speed, dt);
-                let gains = GainSet::new(&model)
-                    .map_err(|source| ObserverError::Design { speed, source })?;
+                let gains =
+                    GainSet::new(&model).map_err(|cause| ObserverError::Design { speed, cause })?;
                 Ok(SpeedDesign {
                     speed,
                     model,

@@ -75,13 +75,20 @@ pub enum RunError {
     },
     /// A states.csv row could not be written.
     #[error("states.csv: {0}")]
-    Csv(#[from] csv::Error),
+    Csv(csv::Error),
     /// Lockstep with SecOC: the controller never answered the resynchronisation request.
     #[error("SecOC: no valid SECOC_SYNC_RESPONSE within {0:?}")]
     NoSync(Duration),
     /// The SecOC state file could not be written.
     #[error(transparent)]
     SecocState(#[from] suspension_dbc::secoc::StateFileError),
+}
+
+// The cause is in the message, so it is not also a source: `{e:#}` would say it twice.
+impl From<csv::Error> for RunError {
+    fn from(e: csv::Error) -> Self {
+        RunError::Csv(e)
+    }
 }
 
 fn write_error(path: &Path) -> impl FnOnce(std::io::Error) -> RunError + '_ {

@@ -48,7 +48,7 @@ pub enum HilError {
     },
     /// The observer's estimates could not be scored against the car.
     #[error("estimation: {0}")]
-    Estimation(#[from] crate::estimation::EstimationError),
+    Estimation(crate::estimation::EstimationError),
     /// A summary a process wrote does not read back.
     #[error("{path}: {error}")]
     Summary {
@@ -57,6 +57,13 @@ pub enum HilError {
         /// What is wrong (in the message, not chained).
         error: serde_json::Error,
     },
+}
+
+// The cause is in the message, so it is not also a source: `{e:#}` would say it twice.
+impl From<crate::estimation::EstimationError> for HilError {
+    fn from(e: crate::estimation::EstimationError) -> Self {
+        HilError::Estimation(e)
+    }
 }
 
 type Result<T, E = HilError> = std::result::Result<T, E>;

@@ -53,13 +53,27 @@ pub enum LatencyError {
     Load(#[from] LoadError),
     /// cyclictest's output does not read.
     #[error("cyclictest: {0}")]
-    Cyclictest(#[from] cyclictest::ParseError),
+    Cyclictest(cyclictest::ParseError),
     /// A bad option.
     #[error("{0}")]
     Usage(String),
     /// The histogram the slices merge into could not be made.
     #[error("cannot make a histogram: {0}")]
-    Histogram(#[from] hdrhistogram::CreationError),
+    Histogram(hdrhistogram::CreationError),
+}
+
+// The cause is in the message, so it is not also a source: `{e:#}` would say it twice.
+impl From<hdrhistogram::CreationError> for LatencyError {
+    fn from(e: hdrhistogram::CreationError) -> Self {
+        LatencyError::Histogram(e)
+    }
+}
+
+// The cause is in the message, so it is not also a source: `{e:#}` would say it twice.
+impl From<cyclictest::ParseError> for LatencyError {
+    fn from(e: cyclictest::ParseError) -> Self {
+        LatencyError::Cyclictest(e)
+    }
 }
 
 type Result<T, E = LatencyError> = std::result::Result<T, E>;

@@ -63,7 +63,7 @@ pub enum RuntimeError {
     Law(#[from] laws::BuildError),
     /// The latency histograms could not be made.
     #[error("latency histograms: {0}")]
-    Stats(#[from] hdrhistogram::CreationError),
+    Stats(hdrhistogram::CreationError),
     /// A thread could not start.
     #[error("cannot start the {0} thread: {1}")]
     Thread(&'static str, std::io::Error),
@@ -76,6 +76,13 @@ pub enum RuntimeError {
     /// The SecOC freshness state file is corrupt or cannot be written.
     #[error(transparent)]
     Secoc(suspension_dbc::secoc::StateFileError),
+}
+
+// The cause is in the message, so it is not also a source: `{e:#}` would say it twice.
+impl From<hdrhistogram::CreationError> for RuntimeError {
+    fn from(e: hdrhistogram::CreationError) -> Self {
+        RuntimeError::Stats(e)
+    }
 }
 
 /// Signals the loop watches.

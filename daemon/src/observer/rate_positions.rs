@@ -4,6 +4,7 @@
 //! slow mean and miss much of a single-wheel bump. Every deflection the filter estimates is
 //! kept: the wheels and the seat move with the body's correction.
 
+use crate::design_model::{corner_gradient, seat_gradient};
 use crate::vehicle::Vehicle;
 
 /// Heave, pitch, roll: the 16-state vector's indices of their positions; rates follow 8 later.
@@ -18,9 +19,9 @@ pub struct RatePositions {
     keep: f64,
     dt: f64,
     positions: [f64; 3],
-    /// Each corner's (x, y) and the seat mount's, for the body's displacement there.
-    corners: [(f64, f64); 4],
-    seat: (f64, f64),
+    /// How each corner's wheel and the seat move with the body's heave, pitch and roll: the
+    /// body's part of their deflection gradients, so those deflections stay as they are.
+    followers: [(usize, [f64; 3]); 5],
 }
 
 impl RatePositions {
@@ -35,8 +36,16 @@ impl RatePositions {
             keep,
             dt,
             positions: [0.0; 3],
-            corners: vehicle.corner_xy(),
-            seat: (vehicle.seat_x, vehicle.seat_y),
+            followers: std::array::from_fn(|i| {
+                // A deflection is the body's part minus (corners) or plus (the seat) the
+                // follower's own coordinate, whose gradient entry is -1 or +1.
+                let (state, g) = match i {
+                    4 => (SEAT, seat_gradient(vehicle)),
+                    corner => (corner, corner_gradient(vehicle, corner)),
+                };
+                let own = g[state];
+                (state, MODES.map(|m| -g[m] / own))
+            }),
         }
     }
 
@@ -65,12 +74,9 @@ impl RatePositions {
             return;
         }
         let d: [f64; 3] = std::array::from_fn(|i| self.positions[i] - x[MODES[i]]);
-        // The body's vertical displacement at (px, py): heave − x·pitch + y·roll.
-        let at = |(px, py): (f64, f64)| d[0] - px * d[1] + py * d[2];
-        for (corner, &xy) in self.corners.iter().enumerate() {
-            x[corner] += at(xy);
+        for (state, body) in &self.followers {
+            x[*state] += (0..3).map(|i| body[i] * d[i]).sum::<f64>();
         }
-        x[SEAT] += at(self.seat);
         for (i, &m) in MODES.iter().enumerate() {
             x[m] = self.positions[i];
         }
@@ -80,7 +86,6 @@ impl RatePositions {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::design_model::{corner_gradient, seat_gradient};
 
     fn deflections(vehicle: &Vehicle, x: &[f64; 16]) -> [f64; 5] {
         let dot = |g: [f64; 8]| (0..8).map(|j| g[j] * x[j]).sum::<f64>();

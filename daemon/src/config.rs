@@ -46,6 +46,28 @@ impl Measurements {
     }
 }
 
+/// What the STATE group's positions are relative to, when the laws read it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum StatePositions {
+    /// The road's slow mean, high-passed as the observer's positions are: the laws regulate
+    /// the same quantities as from the sensors (see [`crate::relative_state`]).
+    #[default]
+    Relative,
+    /// Static equilibrium on a level road: positions no sensor set can give.
+    Absolute,
+}
+
+impl StatePositions {
+    /// Its name in a config file and on the command line.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            StatePositions::Relative => "relative",
+            StatePositions::Absolute => "absolute",
+        }
+    }
+}
+
 /// `[daemon]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -62,6 +84,11 @@ pub struct DaemonSection {
     /// `sensor` (the SENSOR group through the observer, the default: what a car has) or
     /// `state` (the STATE group, the car's true state: a lab oracle).
     pub measurements: Measurements,
+    /// With `measurements = "state"`: `relative` (the default) gives the laws the body's
+    /// positions relative to the road's slow mean at the observer's corner
+    /// (`observer.road_break` at the speed, or `observer.position_high_pass`), what they get
+    /// from the sensors; `absolute` the emulator's positions as they are.
+    pub state_positions: StatePositions,
     /// Fixed rate: how long after its STATE set arrives a cycle runs, as a share of the
     /// period. Longer tolerates more arrival jitter (a set that misses its cycle is a stale
     /// cycle); shorter answers sooner.
@@ -89,6 +116,7 @@ impl Default for DaemonSection {
             control_rate_hz: 500.0,
             pacing: Pacing::FixedRate,
             measurements: Measurements::Sensor,
+            state_positions: StatePositions::Relative,
             sensor_wait: 0.075,
             sensor_timeout_cycles: 3,
             recovery_cycles: 25,
@@ -419,7 +447,17 @@ impl Config {
                 &self.vehicle,
                 1.0 / d.control_rate_hz,
             )?),
-            Measurements::State => None,
+            Measurements::State => {
+                // The relative state's corner comes from the observer's road settings.
+                self.observer.check().map_err(|(key, value, rule)| {
+                    ConfigError::Observer(crate::observer::ObserverError::Invalid {
+                        key,
+                        value,
+                        rule,
+                    })
+                })?;
+                None
+            }
         };
         if self.secoc.enabled && self.daemon.control_rate_hz > 0.0 {
             for (key, value) in [
@@ -549,6 +587,24 @@ mod tests {
             error.contains("line 2: unknown variant `radar`, expected `state` or `sensor`"),
             "{error}"
         );
+    }
+
+    #[test]
+    fn the_state_path_s_positions_are_relative_by_default_and_checked_with_the_road_break() {
+        let state = "[daemon]\nmeasurements = \"state\"\n";
+        let config = Config::from_toml(state, "test.toml").unwrap();
+        assert_eq!(config.daemon.state_positions, StatePositions::Relative);
+        let absolute = format!("{state}state_positions = \"absolute\"\n");
+        let config = Config::from_toml(&absolute, "test.toml").unwrap();
+        assert_eq!(config.daemon.state_positions, StatePositions::Absolute);
+        assert_eq!(validated(&absolute), Ok(()));
+        let error = validated(&format!("{state}state_positions = \"sideways\"\n")).unwrap_err();
+        assert!(
+            error.contains("unknown variant `sideways`, expected `relative` or `absolute`"),
+            "{error}"
+        );
+        let error = validated(&format!("{state}[observer]\nroad_break = -1.0\n")).unwrap_err();
+        assert!(error.contains("observer.road_break = -1"), "{error}");
     }
 
     #[test]

@@ -26,6 +26,7 @@ use crate::laws::{ControlLaw, LawName};
 use crate::measurement::{Command, Measurement};
 use crate::observer::innovation::Change;
 use crate::observer::{EstimateStatus, Observer};
+use crate::relative_state::RelativeState;
 use crate::secured_commands::SecuredCommandEncoder;
 
 /// Cycles in a row the observer may predict through a set missing a frame (or with a
@@ -135,6 +136,9 @@ pub struct ControllerCore {
     config: CoreConfig,
     law: Box<dyn ControlLaw>,
     assembler: StateAssembler,
+    /// The STATE group's positions made relative to the road's slow mean, when asked.
+    relative: Option<RelativeState>,
+    state_counter: Option<u8>,
     sensors: SensorAssembler,
     observer: Option<Observer>,
     observer_change: Change,
@@ -179,6 +183,8 @@ impl ControllerCore {
             config,
             law,
             assembler: StateAssembler::new(config.e2e),
+            relative: None,
+            state_counter: None,
             sensors: SensorAssembler::sensors(config.e2e),
             observer: None,
             observer_change: Change::None,
@@ -218,6 +224,13 @@ impl ControllerCore {
     /// Runs the laws from the SENSOR group through `observer` instead of the STATE group.
     pub fn with_observer(mut self, observer: Observer) -> Self {
         self.observer = Some(observer);
+        self
+    }
+
+    /// Gives the laws the STATE group's true state with its positions relative to the road's
+    /// slow mean, as the observer's are ([`RelativeState`]).
+    pub fn with_relative_state(mut self, relative: RelativeState) -> Self {
+        self.relative = Some(relative);
         self
     }
 
@@ -351,7 +364,7 @@ impl ControllerCore {
         match verdict {
             Verdict::Complete => {
                 if self.observer.is_none() {
-                    self.latest = self.assembler.take().0;
+                    self.latest = self.take_state();
                 } else if let Some((older, counter)) = self.sensors.take_displaced() {
                     // Two sets before one cycle: the older one is a reading of the car a
                     // period earlier, so the observer takes it now rather than losing it.
@@ -363,6 +376,23 @@ impl ControllerCore {
             Verdict::Accepted | Verdict::Ignored => {}
         }
         verdict
+    }
+
+    /// The complete STATE set, in the laws' frame when asked.
+    fn take_state(&mut self) -> Option<Measurement> {
+        let (set, counter) = self.assembler.take_counted().0?;
+        let Some(relative) = self.relative.as_mut() else {
+            return Some(set);
+        };
+        let modulus = suspension_dbc::e2e::COUNTER_MODULUS;
+        let periods = self.state_counter.map_or(1, |last| {
+            match (counter + modulus - last % modulus) % modulus {
+                0 => u32::from(modulus),
+                d => u32::from(d),
+            }
+        });
+        self.state_counter = Some(counter);
+        Some(relative.apply(&set, periods))
     }
 
     /// The emulator's status, once it has passed E2E and range checks. Only one thing in it
@@ -414,10 +444,9 @@ impl ControllerCore {
             return Verdict::Rejected(kind);
         }
         let speed = frame.vehicle_speed();
-        let Some(observer) = self.observer.as_mut() else {
+        if !self.set_speed(speed) {
             return Verdict::Ignored;
-        };
-        observer.set_speed(speed);
+        }
         self.since_speed = 0;
         if !self.speed_from_bus {
             self.speed_from_bus = true;
@@ -429,17 +458,30 @@ impl ControllerCore {
     /// One cycle of the speed's age: after [`SPEED_TIMEOUT_PERIODS`] status periods
     /// without a frame (or from the start), the observer's configured speed.
     fn age_speed(&mut self) {
-        let Some(observer) = self.observer.as_mut() else {
-            return;
+        let fallback = match (&self.observer, &self.relative) {
+            (Some(observer), _) => observer.fallback_speed(),
+            (None, Some(relative)) => relative.fallback_speed(),
+            (None, None) => return,
         };
         self.since_speed = self.since_speed.saturating_add(1);
         let limit = SPEED_TIMEOUT_PERIODS * self.config.status_period_cycles.max(1);
         if self.since_speed == limit {
-            let fallback = observer.fallback_speed();
-            observer.set_speed(fallback);
+            self.set_speed(fallback);
             self.speed_from_bus = false;
             self.speed_change = Some(SpeedSource::Fallback(fallback));
         }
+    }
+
+    /// The observer's gains, or the relative state's road break, at `speed`; false when
+    /// nothing here follows the speed.
+    fn set_speed(&mut self, speed: f64) -> bool {
+        if let Some(observer) = self.observer.as_mut() {
+            observer.set_speed(speed);
+        }
+        if let Some(relative) = self.relative.as_mut() {
+            relative.set_speed(speed);
+        }
+        self.observer.is_some() || self.relative.is_some()
     }
 
     /// Where the observer's speed came from, if that changed since the last call.

@@ -19,6 +19,7 @@ pub mod frames;
 pub mod laws;
 pub mod measurement;
 pub mod observer;
+pub mod relative_state;
 pub mod runtime;
 pub mod secured_commands;
 pub mod vehicle;

@@ -8,7 +8,7 @@ use crate::design_model::{corner_gradient, seat_gradient};
 use crate::vehicle::Vehicle;
 
 /// Heave, pitch, roll: the 16-state vector's indices of their positions; rates follow 8 later.
-const MODES: [usize; 3] = [5, 6, 7];
+pub const MODES: [usize; 3] = [5, 6, 7];
 const RATE_OFFSET: usize = 8;
 const SEAT: usize = 4;
 
@@ -27,13 +27,8 @@ pub struct RatePositions {
 impl RatePositions {
     /// High-pass corner `cutoff_hz` (0: none, the filter's positions stand) at control period `dt`.
     pub fn new(vehicle: &Vehicle, cutoff_hz: f64, dt: f64) -> Self {
-        let keep = if cutoff_hz > 0.0 {
-            1.0 / (1.0 + 2.0 * std::f64::consts::PI * cutoff_hz * dt)
-        } else {
-            0.0
-        };
         RatePositions {
-            keep,
+            keep: keep_per_step(cutoff_hz, dt),
             dt,
             positions: [0.0; 3],
             followers: std::array::from_fn(|i| {
@@ -49,6 +44,11 @@ impl RatePositions {
         }
     }
 
+    /// A new corner, the positions integrated so far kept.
+    pub fn set_cutoff(&mut self, cutoff_hz: f64) {
+        self.keep = keep_per_step(cutoff_hz, self.dt);
+    }
+
     /// Whether the filter's own positions are replaced.
     pub fn active(&self) -> bool {
         self.keep > 0.0
@@ -61,10 +61,16 @@ impl RatePositions {
 
     /// `periods` control periods at the estimated state `x`'s rates.
     pub fn advance(&mut self, x: &[f64; 16], periods: u32) {
+        let step = MODES.map(|m| x[m + RATE_OFFSET] * self.dt);
         for _ in 0..periods {
-            for (p, &m) in self.positions.iter_mut().zip(&MODES) {
-                *p = self.keep * (*p + x[m + RATE_OFFSET] * self.dt);
-            }
+            self.add(step);
+        }
+    }
+
+    /// One period in which heave, pitch and roll moved by `increments`.
+    pub fn add(&mut self, increments: [f64; 3]) {
+        for (p, d) in self.positions.iter_mut().zip(increments) {
+            *p = self.keep * (*p + d);
         }
     }
 
@@ -80,6 +86,15 @@ impl RatePositions {
         for (i, &m) in MODES.iter().enumerate() {
             x[m] = self.positions[i];
         }
+    }
+}
+
+/// The first-order high-pass's share of the last position kept each step; 0 for no filter.
+fn keep_per_step(cutoff_hz: f64, dt: f64) -> f64 {
+    if cutoff_hz > 0.0 {
+        1.0 / (1.0 + 2.0 * std::f64::consts::PI * cutoff_hz * dt)
+    } else {
+        0.0
     }
 }
 

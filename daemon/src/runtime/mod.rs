@@ -34,12 +34,15 @@ use suspension_dbc::e2e::E2eConfig;
 use suspension_dbc::FrameGroup;
 
 use crate::alloc_count;
-use crate::config::{Config, ConfigError, Measurements, Pacing, Settings, LOCKSTEP_SILENCE_MS};
+use crate::config::{
+    Config, ConfigError, Measurements, Pacing, Settings, StatePositions, LOCKSTEP_SILENCE_MS,
+};
 use crate::controller::{ControllerCore, CoreConfig, DaemonState, SpeedSource};
 use crate::frames::{FaultKind, Verdict};
 use crate::laws;
 use crate::observer::innovation::Change;
 use crate::observer::model::sensor;
+use crate::relative_state::RelativeState;
 use estimate_writer::{EstimateLogSummary, EstimateWriter};
 use outage::{Direction, Outage, OutageEvent};
 use receive::{receive_loop, BusReader, Stamped};
@@ -354,6 +357,8 @@ pub fn run(
     let mut core = ControllerCore::new(law, core_config(config));
     if let Some(observer) = settings.observer.clone() {
         core = core.with_observer(observer);
+    } else if config.daemon.state_positions == StatePositions::Relative {
+        core = core.with_relative_state(RelativeState::new(&config.vehicle, &config.observer, dt));
     }
     if let Some(key) = settings.secoc_key.clone() {
         // Written and fsync'd before the first command carries it.

@@ -228,7 +228,7 @@ impl Study {
     pub fn markdown(&self) -> String {
         let mut md = String::new();
         let _ = writeln!(md, "# What adaptation is worth\n");
-        let _ = writeln!(md, "Validation cases only; the laws read {}; shipped gains. Ratio: the law's figure over passive's on the same case; mean of the eight Table I figures (seat, heave, pitch, roll; RMS displacement and acceleration), lower is better.\n", crate::compare::reads(self.measurements));
+        let _ = writeln!(md, "Validation cases only; the laws read {}; shipped gains. Ratio: the law's figure over passive's on the same case; mean of the eight Table I figures (seat, heave, pitch, roll; RMS displacement and acceleration), lower is better.\n", crate::compare::reads(self.measurements, suspd::config::StatePositions::Relative));
         for (adaptive, fixed) in PAIRS {
             let _ = writeln!(md, "## {adaptive} against {fixed}\n");
             let _ = writeln!(md, "| case | {fixed} mean | {adaptive} mean | adaptation's gain (points) | {fixed} worst | {adaptive} worst | {adaptive} travel (m) | failsafe entries (fixed / adaptive) |");

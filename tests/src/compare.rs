@@ -55,10 +55,19 @@ impl Provenance {
 }
 
 /// What the laws read, in words.
-pub fn reads(measurements: suspd::config::Measurements) -> &'static str {
-    match measurements {
-        suspd::config::Measurements::Sensor => "the car's sensors through suspd's observer",
-        suspd::config::Measurements::State => "the car's true state (the lab oracle)",
+pub fn reads(
+    measurements: suspd::config::Measurements,
+    positions: suspd::config::StatePositions,
+) -> &'static str {
+    use suspd::config::{Measurements, StatePositions};
+    match (measurements, positions) {
+        (Measurements::Sensor, _) => "the car's sensors through suspd's observer",
+        (Measurements::State, StatePositions::Relative) => {
+            "the car's true state (the lab oracle), its positions relative to the road's slow mean as the observer's are"
+        }
+        (Measurements::State, StatePositions::Absolute) => {
+            "the car's true state (the lab oracle), its positions absolute (no observer can give them)"
+        }
     }
 }
 
@@ -169,7 +178,8 @@ fn paper_law(law: LawName) -> Option<PaperLaw> {
 }
 
 /// `table1.json`: `{"road", "road_set": "training" | "validation" | "other", "gains":
-/// "shipped" or the `--laws` file, "measurements": "sensor" | "state", "controllers": {"<law>": metrics}, "seat_without_controller":
+/// "shipped" or the `--laws` file, "measurements": "sensor" | "state", "state_positions":
+/// "relative" | "absolute" (null from the sensors), "controllers": {"<law>": metrics}, "seat_without_controller":
 /// {"<law>": seat metrics}, "paper": {"table_i": {"<output>": {"<law>": row}},
 /// "seat_without_controller": {"<law>": row}, "peaks": {"<output>": {"passive", "anfsmc"}}}}`.
 pub fn table_json(
@@ -218,6 +228,10 @@ pub fn table_json(
         "road_set": provenance.set.as_str(),
         "gains": provenance.gains(),
         "measurements": bench.measurements.as_str(),
+        "state_positions": match bench.measurements {
+            suspd::config::Measurements::State => Some(bench.state_positions.as_str()),
+            suspd::config::Measurements::Sensor => None,
+        },
         "controllers": controllers,
         "seat_without_controller": seat_woc,
         "paper": {
@@ -285,7 +299,7 @@ pub fn table_markdown(
         md,
         "Road `{road}` at {} m/s for {} s (seed {}), plant step {} ms, control rate {} Hz, lockstep over the in-process bus with real frames; the laws read {}. Road set: **{}** (training: the shipped gains were tuned on it; validation: a case of the validation set; other: neither). Gains: {}. {} Our car's parameters are not the paper's, so absolute values differ; the reductions against passive are the comparable figures. The paper's columns are its Table I as printed (PI included; peaks from its text, for passive and ANFSMC only), beside our passive, semi-active and `anfsmc`. `anfsmc` is the paper's law as printed (eq. 19 alone); `anfsmc-eq` adds an equivalent control. Seat (woc): the same laws with the car's seat actuator limit at 0.\n",
         bench.drive.speed, bench.drive.duration, bench.drive.seed, 1e3 * bench.car.simulation.plant_step, bench.control_rate_hz,
-        reads(bench.measurements),
+        reads(bench.measurements, bench.state_positions),
         provenance.set.as_str(),
         provenance.gains(),
         gains_sentence(),
@@ -419,7 +433,7 @@ pub fn sensor_state_markdown(sensor: &[LawResult], state: &[LawResult]) -> Strin
         md,
         "## From the sensors beside the full state
 
-Each law's RMS reductions against passive (%) as `sensor / state (gap)`: the laws reading the car's sensors through suspd's observer, and the same laws reading its true state (the lab oracle); the gap is sensor minus state, in points.
+Each law's RMS reductions against passive (%) as `sensor / state (gap)`: the laws reading the car's sensors through suspd's observer, and the same laws reading its true state (the lab oracle, positions as the state table below says); the gap is sensor minus state, in points.
 "
     );
     let _ = writeln!(md, "| law | seat disp | seat acc | heave disp | heave acc | pitch disp | pitch acc | roll disp | roll acc | largest gap |");

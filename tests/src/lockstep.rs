@@ -12,11 +12,12 @@ use plant_emulator::node::PlantNode;
 use plant_emulator::road::{Drive, RoadSpec};
 use plant_emulator::sim::Simulation;
 use plant_emulator::{Car, CarParams};
-use suspd::config::Measurements;
+use suspd::config::{Measurements, StatePositions};
 use suspd::controller::{ControllerCore, CoreConfig};
 use suspd::frames::Verdict;
 use suspd::laws::{self, LawConfig, LawName};
 use suspd::observer::{Observer, ObserverConfig};
+use suspd::relative_state::RelativeState;
 use suspd::Vehicle;
 use suspension_dbc::e2e::E2eConfig;
 
@@ -38,8 +39,11 @@ pub struct Bench {
     /// The STATE group, or the SENSOR group (the car's `[sensors]`, noise on) through
     /// suspd's observer, as `hil run --measurements` runs them.
     pub measurements: Measurements,
-    /// suspd's observer, when the laws read the sensors.
+    /// suspd's observer, when the laws read the sensors (and its road settings, when they
+    /// read the STATE group's positions relative to the road's slow mean).
     pub observer: ObserverConfig,
+    /// What the STATE group's positions are relative to.
+    pub state_positions: StatePositions,
     /// Authenticated commands (SecOC) with this key: suspd seals, the actuators verify.
     pub secoc_key: Option<[u8; 16]>,
 }
@@ -67,6 +71,7 @@ impl Bench {
             control_rate_hz: 500.0,
             measurements: Measurements::State,
             observer: ObserverConfig::default(),
+            state_positions: StatePositions::Relative,
             secoc_key: None,
         })
     }
@@ -164,6 +169,9 @@ pub fn run(spec: &RunSpec, mut progress: impl FnMut(f64)) -> Result<RunOutcome, 
     if spec.measurements == Measurements::Sensor {
         plant = plant.with_measurements(plant_emulator::node::Measurements::Sensor);
         controller = controller.with_observer(Observer::new(&spec.observer, &spec.vehicle, dt)?);
+    } else if spec.state_positions == StatePositions::Relative {
+        controller =
+            controller.with_relative_state(RelativeState::new(&spec.vehicle, &spec.observer, dt));
     }
     if let Some(key) = spec.secoc_key {
         use suspension_dbc::secoc::{CommandKey, CommandSigner, CommandVerifier};

@@ -223,7 +223,7 @@ impl Front {
             .collect();
         let mut md = String::new();
         let _ = writeln!(md, "# Comfort against road holding\n");
-        let _ = writeln!(md, "Roads: {}. The laws read {}. Seat Wk and tyre load over passive's on the same road; `paper` counts the paper's eight ANFSMC reductions met on {}. Goal: all eight, with dynamic tyre load at most {TYRE_GOAL} × passive's on every road.\n", self.roads.join("; "), crate::compare::reads(self.measurements), short.first().unwrap_or(&"-"));
+        let _ = writeln!(md, "Roads: {}. The laws read {}. Seat Wk and tyre load over passive's on the same road; `paper` counts the paper's eight ANFSMC reductions met on {}. Goal: all eight, with dynamic tyre load at most {TYRE_GOAL} × passive's on every road.\n", self.roads.join("; "), crate::compare::reads(self.measurements, suspd::config::StatePositions::Relative), short.first().unwrap_or(&"-"));
         let mut head = "| controller |".to_string();
         for s in &short {
             let _ = write!(head, " seat Wk, {s} | tyre load, {s} |");

@@ -118,7 +118,7 @@ pub fn table(
 pub fn markdown(rows: &[Row], measurements: Measurements) -> String {
     let mut md = String::new();
     let _ = writeln!(md, "# The validation set\n");
-    let _ = writeln!(md, "Shipped gains, tuned on none of these roads and cars; the laws read {}. RMS reductions against passive on the same case, % (displacement / acceleration); `paper` counts the paper's eight ANFSMC reductions reached; tyre load: dynamic tyre load against passive's (positive is worse road holding).\n", crate::compare::reads(measurements));
+    let _ = writeln!(md, "Shipped gains, tuned on none of these roads and cars; the laws read {}. RMS reductions against passive on the same case, % (displacement / acceleration); `paper` counts the paper's eight ANFSMC reductions reached; tyre load: dynamic tyre load against passive's (positive is worse road holding).\n", crate::compare::reads(measurements, suspd::config::StatePositions::Relative));
     let goal = paper_goal();
     let _ = writeln!(
         md,

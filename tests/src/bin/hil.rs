@@ -306,6 +306,11 @@ struct CompareArgs {
     /// state, and table1.md shows both with the gap per figure.
     #[arg(long, value_parser = ["sensor", "state", "both"], default_value = "sensor")]
     measurements: String,
+    /// From the state: `relative` gives the laws the body's positions relative to the
+    /// road's slow mean, high-passed at the observer's corner (what they get from the
+    /// sensors); `absolute` the plant's own, which no observer can give.
+    #[arg(long, value_parser = ["relative", "absolute"], default_value = "relative")]
+    state_positions: String,
     /// Only these laws (comma-separated; passive is always run as the reference).
     #[arg(long, value_delimiter = ',')]
     controllers: Vec<LawName>,
@@ -381,6 +386,9 @@ fn compare(args: &CompareArgs) -> Result<()> {
             )
             .with_context(|| path.display().to_string())?;
         bench.observer = observer;
+    }
+    if args.state_positions == "absolute" {
+        bench.state_positions = suspd::config::StatePositions::Absolute;
     }
     if let Some(path) = &args.laws {
         let text = std::fs::read_to_string(path)

@@ -107,6 +107,12 @@ impl Builder {
     }
 }
 
+/// How much of each channel's nominal spring an equivalent control may cancel: at most half,
+/// so a car whose springs are anything down to half as stiff as the model's keeps some
+/// stiffness of its own in every channel (cancelling 71 % of roll left a car with springs
+/// −30 % almost none, and its travel past the rattle space).
+const SPRING_CANCEL: (f64, f64) = (0.0, 0.5);
+
 fn same(range: (f64, f64)) -> [(f64, f64); 4] {
     [range; 4]
 }
@@ -180,7 +186,7 @@ impl Space {
                 });
                 b.channels(
                     "smc.equivalent.spring_cancel",
-                    same((0.0, 1.0)),
+                    same(SPRING_CANCEL),
                     false,
                     |c| &mut c.smc.equivalent.spring_cancel,
                 );
@@ -229,7 +235,7 @@ impl Space {
                 });
                 b.channels(
                     "anfsmc_eq.equivalent.spring_cancel",
-                    same((0.0, 1.0)),
+                    same(SPRING_CANCEL),
                     false,
                     |c| &mut c.anfsmc_eq.equivalent.spring_cancel,
                 );

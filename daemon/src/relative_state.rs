@@ -91,7 +91,10 @@ mod tests {
     #[test]
     fn a_held_offset_decays_at_the_road_break_and_deflections_and_rates_stay_true() {
         let vehicle = Vehicle::default();
-        let config = ObserverConfig::default();
+        let config = ObserverConfig {
+            position_high_pass: 0.0,
+            ..ObserverConfig::default()
+        };
         let dt = 0.002;
         let mut relative = RelativeState::new(&vehicle, &config, dt);
         let corner = config.road_break * config.fallback_speed;
@@ -148,7 +151,10 @@ mod tests {
     #[test]
     fn the_corner_follows_the_speed_unless_position_high_pass_fixes_it() {
         let vehicle = Vehicle::default();
-        let config = ObserverConfig::default();
+        let config = ObserverConfig {
+            position_high_pass: 0.0,
+            ..ObserverConfig::default()
+        };
         let relative = RelativeState::new(&vehicle, &config, 0.002);
         assert_eq!(relative.corner_hz(30.0), config.road_break * 30.0);
         let fixed = ObserverConfig {

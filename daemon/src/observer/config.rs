@@ -71,7 +71,8 @@ pub struct ObserverConfig {
     /// resolution.
     pub frozen_motion: f64,
     /// Hz: the body's heave, pitch and roll positions the laws get are the filter's rates
-    /// integrated and high-passed at this corner (0: the filter's own positions).
+    /// integrated and high-passed at this corner (0: the filter's own positions, which rest
+    /// on the road model's slow mean and miss much of a single-wheel bump).
     pub position_high_pass: f64,
 }
 
@@ -104,7 +105,7 @@ impl Default for ObserverConfig {
             chi2_pause_travel: 0.6,
             frozen_cycles: 10,
             frozen_motion: 1.0,
-            position_high_pass: 0.0,
+            position_high_pass: 0.2,
         }
     }
 }

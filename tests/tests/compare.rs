@@ -338,3 +338,40 @@ fn both_measurements_give_each_table_and_the_gap_between_them() {
         }
     }
 }
+
+#[test]
+fn every_law_from_the_sensors_is_within_10_points_of_the_state_on_paper_bumps() {
+    let dir = out_dir("compare-gaps");
+    let from_sensors = compare(
+        "paper-bumps",
+        &dir,
+        &["--measurements", "both", "--no-robustness"],
+    );
+    let from_state: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("table1-state.json")).unwrap())
+            .unwrap();
+    assert_eq!(from_state["state_positions"], "relative");
+    let laws = from_sensors["controllers"].as_object().unwrap();
+    assert_eq!(laws.len(), LawName::ALL.len());
+    let mut wide = Vec::new();
+    for law in laws.keys().filter(|l| *l != "passive") {
+        let mut largest = (0.0f64, String::new());
+        for output in OUTPUTS {
+            for index in ["rms_disp", "rms_acc"] {
+                let gap = reduction(&from_sensors, law, output, index)
+                    - reduction(&from_state, law, output, index);
+                if gap.abs() > largest.0.abs() {
+                    largest = (gap, format!("{output} {index}"));
+                }
+                if gap.abs() > 10.0 {
+                    wide.push(format!("{law} {output} {index}: {gap:+.1} points"));
+                }
+            }
+        }
+        eprintln!(
+            "{law}: largest gap {:+.1} points ({})",
+            largest.0, largest.1
+        );
+    }
+    assert!(wide.is_empty(), "more than 10 points apart: {wide:?}");
+}

@@ -162,9 +162,12 @@ fn lockstep_on_the_sensor_path_on_vcan0_matches_the_in_process_loop_byte_for_byt
 fn hil_run_secoc_in_real_time_on_vcan0_is_within_1_percent_of_the_run_without_it() {
     // The whole paper road at the VM's rate, from the release binaries, on the STATE path
     // (as over UDP in `secoc`: from the full state what differs between two runs is SecOC).
+    // Skyhook: anfsmc-eq's seat loop takes 95 % off passive's seat acceleration, and what is
+    // left differed up to 7 % between runs without SecOC in the VM at 100 Hz.
     let spec = HilRun {
         rate_hz: Some(VM_REAL_TIME_RATE_HZ),
         bin_dir: release_binaries(),
+        controller: "skyhook".into(),
         ..spec("vcan-secoc-real-time", false, 24.0)
     };
     secoc_real_time::secoc_within_1_percent_of_plain(&spec, "vcan0");

@@ -291,11 +291,11 @@ fn telemetry_loop(events: Receiver<Telemetry>) {
             Telemetry::SensorTest(Change::None) => {}
             Telemetry::Speed(SpeedSource::Bus(speed)) => tracing::info!(
                 speed,
-                "VEHICLE_SPEED on the bus: the observer's gains follow it"
+                "VEHICLE_SPEED on the bus: what depends on the speed follows it (the observer's gains, the state path's road break)"
             ),
             Telemetry::Speed(SpeedSource::Fallback(speed)) => tracing::warn!(
                 speed,
-                "no VEHICLE_SPEED frame for 5 status periods: the observer assumes observer.fallback_speed"
+                "no VEHICLE_SPEED frame for 5 status periods: observer.fallback_speed is assumed"
             ),
             Telemetry::UnreadGroupSeen(id, FrameGroup::Sensor) => tracing::warn!(
                 id = format!("{id:#05x}"),

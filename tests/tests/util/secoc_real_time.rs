@@ -1,10 +1,15 @@
 //! `hil run --secoc` in real time against the same run without SecOC, on any bus: the eight
 //! RMS figures within 1 %. A run with a failsafe entry or an actuator-watchdog trip met a
 //! host stall (a command withheld for 25 cycles, or none for 20 ms), not SecOC: such a pair
-//! is run again, at most twice (a third disturbed pair fails).
+//! is run again, at most twice (a third disturbed pair fails). A trip before the road's
+//! first bump is no disturbance: the car is at rest on a level road and the force it cuts is
+//! zero.
 
 use hil::hil_run::{run, HilRun};
 use hil::report::Report;
+
+/// s: the paper road is level until its first bump.
+const AT_REST_UNTIL_S: f64 = 1.0;
 
 /// Runs the pair from `spec` (its `secoc` and `out` set per run) on `bus` and asserts the 1 %.
 pub fn secoc_within_1_percent_of_plain(spec: &HilRun, bus: &str) {
@@ -22,8 +27,13 @@ pub fn secoc_within_1_percent_of_plain(spec: &HilRun, bus: &str) {
         };
         (run_one(false), run_one(true))
     };
-    let disturbed =
-        |r: &Report| r.faults.failsafe_entries > 0 || !r.faults.watchdog_trips_s.is_empty();
+    let disturbed = |r: &Report| {
+        r.faults.failsafe_entries > 0
+            || r.faults
+                .watchdog_trips_s
+                .iter()
+                .any(|t| *t >= AT_REST_UNTIL_S)
+    };
     let mut attempts = 0;
     let (plain, secoc) = loop {
         attempts += 1;

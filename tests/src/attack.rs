@@ -69,8 +69,8 @@ pub struct Attacker {
     plain_seat: E2eSender,
     /// Attack frames sent, by [`Attack::ALL`] index.
     pub sent: [u64; 7],
-    /// Sync responses passed on while attacking: one that answers a request the actuators
-    /// have since replaced is refused as a replay.
+    /// Sync responses passed on or overheard, before the attack too: one that answers a
+    /// request the actuators have since replaced is refused as a replay.
     pub responses: u64,
     /// Commands passed on untouched before the attack started: accepted, unsynchronised
     /// (before the actuators' first window), or sent before the emulator listened.
@@ -79,6 +79,19 @@ pub struct Attacker {
     pub authentic: u64,
     all_at_once: bool,
     hold: bool,
+    /// Every attack frame in the order sent, with its attack, when recording.
+    forged: Option<Vec<(CanFrame, Attack)>>,
+}
+
+/// The attack frames the actuators read, found in their log.
+#[derive(Debug, Default, PartialEq, Eq)]
+pub struct ReadBack {
+    /// Frames read, by the verdict each must have (labelled as [`Attacker::expected_refusals`]).
+    pub refusals: std::collections::BTreeMap<String, u64>,
+    /// Attack frames sent but never read: the last ones, sent after the actuators' last read.
+    pub unread: u64,
+    /// The first of them.
+    pub first_unread: Option<CanFrame>,
 }
 
 impl Attacker {
@@ -99,7 +112,14 @@ impl Attacker {
             authentic: 0,
             all_at_once: false,
             hold: true,
+            forged: None,
         }
+    }
+
+    /// Keeps every attack frame sent, for [`Attacker::read_back`].
+    pub fn recording(mut self) -> Self {
+        self.forged = Some(Vec::new());
+        self
     }
 
     /// Never holds a command back: on a broadcast bus an attacker cannot keep a frame from
@@ -136,7 +156,6 @@ impl Attacker {
         match Message::from_frame(frame) {
             Ok(Message::SecocSyncResponse(_)) => {
                 self.observe(frame);
-                self.responses += 1;
                 vec![*frame]
             }
             Ok(Message::SuspCmdAuth(command)) => self.attack(frame, command),
@@ -149,6 +168,7 @@ impl Attacker {
     pub fn observe(&mut self, frame: &CanFrame) {
         match Message::from_frame(frame) {
             Ok(Message::SecocSyncResponse(r)) => {
+                self.responses += 1;
                 self.latest = Some(freshness(
                     r.trip_counter_raw() as u32,
                     r.message_counter_raw() as u32,
@@ -205,6 +225,9 @@ impl Attacker {
         for attack in attacks {
             let forged = self.forge(attack, frame, command, fv);
             self.count(attack, forged.len() as u64);
+            if let Some(record) = self.forged.as_mut() {
+                record.extend(forged.iter().map(|f| (*f, attack)));
+            }
             out.extend(forged);
         }
         out
@@ -288,6 +311,48 @@ impl Attacker {
         refusals
     }
 
+    /// The attack frames among `read`, the frames the actuators read (the reordering
+    /// attack aside, which is not recorded), found by content, not by order: the bus may
+    /// deliver a command to the actuators after the attacks the attacker sent on overhearing
+    /// it (in the VM, each CPU queues its own senders' frames). A replay is a copy of an
+    /// authentic command: of each command's copies read, all but one were replays.
+    pub fn read_back(&self, read: impl IntoIterator<Item = CanFrame>) -> ReadBack {
+        use std::collections::HashMap;
+        let label = |v: AuthVerdict| v.as_str().replace('-', "_");
+        let forged = self.forged.as_deref().unwrap_or(&[]);
+        let mut copies: HashMap<CanFrame, u64> = forged.iter().map(|(f, _)| (*f, 0)).collect();
+        for frame in read {
+            if let Some(n) = copies.get_mut(&frame) {
+                *n += 1;
+            }
+        }
+        // One authentic copy of each replayed command is not an attack frame.
+        for (frame, attack) in forged {
+            if *attack == Attack::Replay {
+                if let Some(n) = copies.get_mut(frame) {
+                    *n = n.saturating_sub(1);
+                }
+            }
+        }
+        let mut back = ReadBack::default();
+        for attack in Attack::ALL {
+            back.refusals.insert(label(attack.expected()), 0);
+        }
+        for (frame, attack) in forged {
+            match copies.get_mut(frame) {
+                Some(n) if *n > 0 => {
+                    *n -= 1;
+                    *back.refusals.entry(label(attack.expected())).or_insert(0) += 1;
+                }
+                _ => {
+                    back.unread += 1;
+                    back.first_unread = back.first_unread.or(Some(*frame));
+                }
+            }
+        }
+        back
+    }
+
     /// Authentic commands it passed on in their order: each must be accepted.
     pub fn delivered_in_order(&self) -> u64 {
         self.authentic - self.sent_of(Attack::Reorder)
@@ -296,5 +361,75 @@ impl Attacker {
     /// The frame still held back for reordering, delivered (refused as stale) at the end.
     pub fn release(&mut self) -> Option<CanFrame> {
         self.held.take()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use suspension_dbc::secoc::{CommandSigner, CommandVerifier};
+
+    const KEY: [u8; 16] = *b"attacker-testkey";
+
+    /// What the actuators read from an attacker who overheard a sync response and then
+    /// `commands` authentic commands: each command, then its attack frames.
+    fn bus(commands: usize) -> (Attacker, Vec<CanFrame>) {
+        let mut signer = CommandSigner::new(CommandKey::new(KEY), 1);
+        let mut verifier = CommandVerifier::new(CommandKey::new(KEY), 0);
+        let response = signer.answer(&verifier.request_sync(7)).unwrap();
+        let mut attacker = Attacker::new(KEY, 1)
+            .all_at_once()
+            .without_reordering()
+            .recording();
+        let mut read = attacker.relay(&response.to_frame());
+        for i in 0..commands {
+            let mut command = SuspCmdAuth::new();
+            command.set_auth_force_seat_saturating(i as f64);
+            signer.sign(&mut command).unwrap();
+            read.extend(attacker.relay(&command.to_frame()));
+        }
+        (attacker, read)
+    }
+
+    #[test]
+    fn every_attack_frame_read_is_found_with_its_kind() {
+        let (attacker, read) = bus(20);
+        let back = attacker.read_back(read);
+        assert_eq!(back.unread, 0);
+        assert_eq!(back.refusals, attacker.expected_refusals());
+        assert_eq!(back.refusals["replay"], 20);
+        assert_eq!(back.refusals["bad_mac"], 80);
+        assert_eq!(back.refusals["unauthenticated"], 40);
+        assert_eq!(attacker.responses, 1);
+    }
+
+    #[test]
+    fn frames_never_read_are_counted_wherever_they_were_lost() {
+        let (attacker, mut read) = bus(20);
+        // The last 10 frames: the last command and its 7 attack frames, and the plain
+        // frames of the one before.
+        read.truncate(read.len() - 10);
+        let back = attacker.read_back(read.iter().copied());
+        assert_eq!(back.unread, 9);
+        assert_eq!(back.refusals["bad_mac"], 76);
+        assert_eq!(back.refusals["replay"], 19);
+        assert_eq!(back.refusals["unauthenticated"], 36);
+        // The first command's random MAC lost: one frame, the rest still found.
+        read.remove(2);
+        let back = attacker.read_back(read);
+        assert_eq!(back.unread, 10);
+        assert_eq!(back.refusals["bad_mac"], 75);
+    }
+
+    #[test]
+    fn a_command_read_after_its_own_attacks_leaves_the_count_as_it_was() {
+        let (attacker, mut read) = bus(20);
+        // The second command (after the response and the first command's 8 frames) moved
+        // behind its 7 attack frames: its replay is then read first.
+        let command = read.remove(9);
+        read.insert(16, command);
+        let back = attacker.read_back(read);
+        assert_eq!(back.unread, 0);
+        assert_eq!(back.refusals, attacker.expected_refusals());
     }
 }

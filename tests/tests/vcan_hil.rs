@@ -806,7 +806,10 @@ fn secoc_on_vcan0_in_can_fd_refuses_every_attack_by_kind_and_stays_byte_identica
             }
             let a = attacker.get_or_insert_with(|| {
                 let key: [u8; 16] = std::fs::read(&key_file).unwrap().try_into().unwrap();
-                Attacker::new(key, 3).all_at_once().without_reordering()
+                Attacker::new(key, 3)
+                    .all_at_once()
+                    .without_reordering()
+                    .recording()
             });
             // The first frame is the one overheard: already on the bus.
             for forged in a.relay(frame).iter().skip(1) {
@@ -827,12 +830,52 @@ fn secoc_on_vcan0_in_can_fd_refuses_every_attack_by_kind_and_stays_byte_identica
         serde_json::to_string(&in_process(duration, 500.0, Measurements::State)).unwrap()
     );
     let got = report.faults.secoc.clone().unwrap();
+    // What the emulator read: the attacker's last frames may come after the emulator's
+    // last read when the attacker lags behind the lockstep run in the VM.
+    let log = std::fs::read_to_string(run_spec.out.join("can.log")).unwrap();
+    let read: Vec<canbus::CanFrame> = log
+        .lines()
+        .map(|l| canbus::candump::parse_line(l).unwrap().frame)
+        .collect();
+    let back = attacker.read_back(read);
     eprintln!(
-        "vcan0 SecOC verdicts {got:?}; attack frames {:?}, authentic {}",
-        attacker.sent, attacker.authentic
+        "vcan0 SecOC verdicts {got:?}; attack frames {:?}, authentic {}, sync responses {}; read {:?}, {} sent after the emulator's last read",
+        attacker.sent, attacker.authentic, attacker.responses, back.refusals, back.unread
     );
-    for (kind, sent) in attacker.expected_refusals() {
-        assert_eq!(got[&kind], sent, "{kind}: {got:?}");
+    let sent: u64 = attacker.sent.iter().sum();
+    let first_unread = back.first_unread.map(|f| {
+        let line = canbus::candump::format_line(Duration::ZERO, "vcan0", &f);
+        let frame = line
+            .split_whitespace()
+            .nth(2)
+            .unwrap_or_default()
+            .to_string();
+        let at: Vec<usize> = log
+            .lines()
+            .enumerate()
+            .filter(|(_, l)| l.ends_with(&frame))
+            .map(|(i, _)| i)
+            .collect();
+        format!("{frame} at log lines {at:?} of {}", log.lines().count())
+    });
+    assert!(
+        back.unread * 20 <= sent,
+        "{} of {sent} attack frames never read: more than 5 %; the first {first_unread:?}",
+        back.unread
+    );
+    for (kind, read) in &back.refusals {
+        if kind == "replay" {
+            // A sync response that answers a request the emulator has replaced (it asks
+            // again every SYNC_REQUEST_PERIOD_S until answered) is refused as a replay.
+            let late = got[kind].saturating_sub(*read);
+            assert!(
+                got[kind] >= *read && late <= attacker.responses,
+                "replay: {got:?}, {read} read, {} responses",
+                attacker.responses
+            );
+        } else {
+            assert_eq!(got[kind], *read, "{kind}: {got:?}");
+        }
     }
     assert_eq!(got["stale_freshness"], 0);
     assert_eq!(got["unsynchronised"], 0);
@@ -841,10 +884,12 @@ fn secoc_on_vcan0_in_can_fd_refuses_every_attack_by_kind_and_stays_byte_identica
     assert_eq!(got["accepted"], 3000, "{got:?}");
     assert!(attacker.sent_of(Attack::Replay) >= 2900);
     // CAN FD on the wire: the authenticated frame; the only plain commands, the attacker's.
-    let log = std::fs::read_to_string(run_spec.out.join("can.log")).unwrap();
     assert!(log.contains(" vcan0 102##"));
-    let plain = log.lines().filter(|l| l.contains(" vcan0 100#")).count() as u64;
-    assert_eq!(2 * plain, attacker.sent_of(Attack::Unauthenticated));
+    let plain = log
+        .lines()
+        .filter(|l| l.contains(" vcan0 100#") || l.contains(" vcan0 101#"))
+        .count() as u64;
+    assert_eq!(plain, back.refusals["unauthenticated"]);
 }
 
 #[test]

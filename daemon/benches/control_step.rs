@@ -57,6 +57,19 @@ fn benches(c: &mut Criterion) {
             black_box(observer.step(Some(black_box(&readings[k]))))
         })
     });
+    // The same without the kinematic parity test, for what it costs.
+    let without = suspd::observer::ObserverConfig {
+        parity_persistence: 0,
+        ..Default::default()
+    };
+    let mut observer =
+        suspd::observer::Observer::new(&without, &vehicle, dt).expect("default observer design");
+    c.bench_function("observer_step_without_parity", |b| {
+        b.iter(|| {
+            k = (k + 1) & 1023;
+            black_box(observer.step(Some(black_box(&readings[k]))))
+        })
+    });
 }
 
 criterion_group!(control, benches);

@@ -674,7 +674,7 @@ impl ControllerCore {
         if estimate.change != Change::None {
             self.observer_change = estimate.change;
         }
-        if let Change::Flagged(_) | Change::Frozen(_) = estimate.change {
+        if let Change::Flagged(_) | Change::Frozen(_) | Change::Inconsistent(_) = estimate.change {
             self.fault(FaultKind::SensorFlagged);
         }
         estimate.status

@@ -76,10 +76,24 @@ fn a_control_cycle_allocates_nothing_for_any_law() {
 
 #[test]
 fn an_observer_cycle_allocates_nothing() {
-    use suspd::observer::{Observer, ObserverConfig};
+    use suspd::observer::ObserverConfig;
+    observer_cycles_allocate_nothing(&ObserverConfig::default());
+}
+
+#[test]
+fn an_observer_cycle_with_the_parity_test_on_allocates_nothing() {
+    use suspd::observer::ObserverConfig;
+    // Readings unrelated to one another: the parity test names suspects and fits corners.
+    observer_cycles_allocate_nothing(&ObserverConfig {
+        parity_persistence: 5,
+        ..Default::default()
+    });
+}
+
+fn observer_cycles_allocate_nothing(config: &suspd::observer::ObserverConfig) {
+    use suspd::observer::Observer;
     let dt = 0.002;
-    let mut observer =
-        Observer::new(&ObserverConfig::default(), &Vehicle::default(), dt).expect("default design");
+    let mut observer = Observer::new(config, &Vehicle::default(), dt).expect("default design");
     let command = suspd::Command::ZERO_FORCE;
     let reading = |k: u64| std::array::from_fn(|i| 0.001 * ((k + i as u64) as f64 * 0.02).sin());
     for k in 0..50 {
@@ -87,14 +101,14 @@ fn an_observer_cycle_allocates_nothing() {
         observer.set_input(&command);
     }
     let before = allocations();
-    for k in 50..2050 {
+    for k in 50..4050 {
         // Every third cycle without a reading: the predict-only path too.
         let y = reading(k);
         std::hint::black_box(observer.step((k % 3 != 0).then_some(&y)));
         observer.set_input(&command);
     }
     let allocations = allocations() - before;
-    assert_eq!(allocations, 0, "{allocations} allocations in 2000 cycles");
+    assert_eq!(allocations, 0, "{allocations} allocations in 4000 cycles");
 }
 
 #[test]

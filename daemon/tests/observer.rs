@@ -155,6 +155,20 @@ fn a_bad_configuration_is_one_line_naming_the_key() {
         ),
         (
             ObserverConfig {
+                parity_threshold: 0.0,
+                ..Default::default()
+            },
+            "observer.parity_threshold = 0: must be a finite number above zero",
+        ),
+        (
+            ObserverConfig {
+                parity_stretch_cycles: 0,
+                ..Default::default()
+            },
+            "observer.parity_stretch_cycles = 0: must lie in 1..=1000 cycles",
+        ),
+        (
+            ObserverConfig {
                 position_high_pass: -0.2,
                 ..Default::default()
             },

@@ -53,10 +53,17 @@ struct Run {
     deflection_error: [f64; 4],
     /// (time, sensor) of every flag.
     flags: Vec<(f64, usize)>,
+    /// Which test raised each: χ², stuck or parity.
+    flag_tests: Vec<&'static str>,
     /// Each sensor's largest χ² window sum.
     peak_sums: [f64; 13],
-    /// The same in the 100 ms from t = 3 s (where the measurements' faults start).
-    peak_sums_after_3_s: [f64; 13],
+    /// The observer's largest parity projection, in spreads, from t = 2 s.
+    parity_projection_peak: f64,
+    /// Kinematic parity residuals less their slow mean, from t = 2 s: RMS and peak.
+    parity_rms: [f64; 5],
+    parity_peak: [f64; 5],
+    /// The same every 10 ms from t = 3 s for 200 ms.
+    parity_after_3_s: Vec<[f64; 5]>,
 }
 
 fn run(law: LawName, seconds: f64, fault: Option<&str>) -> Run {
@@ -74,6 +81,19 @@ fn run_on(law: LawName, seed: u64, seconds: f64, fault: Option<&str>) -> Run {
     )
 }
 
+/// `run` with `observer_toml` (an `[observer]` table's keys) over the defaults.
+fn run_configured(observer_toml: &str, fault: &str, seconds: f64) -> Run {
+    run_with_config(
+        LawName::AnfsmcEqFixed,
+        RoadSpec::Iso8608('C'),
+        1,
+        seconds,
+        Some(fault),
+        SensorNoise::On,
+        Some(observer_toml),
+    )
+}
+
 fn run_with(
     law: LawName,
     road: RoadSpec,
@@ -81,6 +101,18 @@ fn run_with(
     seconds: f64,
     fault: Option<&str>,
     noise: SensorNoise,
+) -> Run {
+    run_with_config(law, road, seed, seconds, fault, noise, None)
+}
+
+fn run_with_config(
+    law: LawName,
+    road: RoadSpec,
+    seed: u64,
+    seconds: f64,
+    fault: Option<&str>,
+    noise: SensorNoise,
+    observer_toml: Option<&str>,
 ) -> Run {
     let params = CarParams::default();
     let g = &params.geometry;
@@ -99,8 +131,10 @@ fn run_with(
     let mut sensors = SensorModel::new(&params.sensors, noise, plan);
     let vehicle = Vehicle::default();
     // The measurements below take other settings from $OBSERVER_TOML (an `[observer]`
-    // table's keys), to compare them.
-    let base: ObserverConfig = std::env::var("OBSERVER_TOML")
+    // table's keys), to compare them; `run_configured` from its argument.
+    let base: ObserverConfig = observer_toml
+        .map(str::to_string)
+        .or_else(|| std::env::var("OBSERVER_TOML").ok())
         .map(|t| toml::from_str(&t).unwrap())
         .unwrap_or_default();
     let config = ObserverConfig {
@@ -115,22 +149,55 @@ fn run_with(
     let (mut high_passed, mut last) = ([0.0; 16], [0.0; 16]);
     let (mut sq_error, mut sq_truth, mut sq_deflection) = ([0.0; 16], [0.0; 16], [0.0; 4]);
     let mut flags = Vec::new();
+    let mut flag_tests = Vec::new();
     let mut peak_sums = [0.0f64; 13];
-    let mut peak_sums_after_3_s = [0.0f64; 13];
     let mut n = 0.0;
+    let mut parity = suspd::observer::parity::KinematicParity::new(
+        &vehicle,
+        config.parity_stretch_cycles,
+        config.parity_smoothing_cycles,
+        config.chi2_pause_travel * vehicle.rattle_space,
+        DT,
+    );
+    let (mut parity_mean, mut parity_sq, mut parity_peak) = ([0.0; 5], [0.0; 5], [0.0f64; 5]);
+    let mut parity_after_3_s = Vec::new();
+    let mut parity_projection_peak = 0.0f64;
     for k in 0..(seconds / DT).round() as usize {
         let ideal = sense(&sim);
-        let estimate = observer.step(Some(&reading(&sensors.read(&ideal, sim.time()))));
-        if let Change::Flagged(i) | Change::Frozen(i) = estimate.change {
+        let y = reading(&sensors.read(&ideal, sim.time()));
+        if let Some(r) = parity.observe(&y) {
+            let mut d = [0.0; 5];
+            for j in 0..5 {
+                d[j] = r[j] - parity_mean[j];
+                parity_mean[j] += d[j] * DT / config.parity_mean_time;
+            }
+            if k as f64 * DT >= 2.0 {
+                for j in 0..5 {
+                    parity_sq[j] += d[j] * d[j];
+                    parity_peak[j] = parity_peak[j].max(d[j].abs());
+                }
+            }
+            if (3.0..3.2).contains(&sim.time()) && k % 5 == 0 {
+                parity_after_3_s.push(d);
+            }
+        }
+        let estimate = observer.step(Some(&y));
+        if k as f64 * DT >= 2.0 {
+            let largest = observer
+                .parity_projections()
+                .map_or(0.0, |p| p.iter().fold(0.0f64, |m, v| m.max(*v)));
+            parity_projection_peak = parity_projection_peak.max(largest.sqrt());
+        }
+        if let Change::Flagged(i) | Change::Frozen(i) | Change::Inconsistent(i) = estimate.change {
             flags.push((sim.time(), i));
+            flag_tests.push(match estimate.change {
+                Change::Frozen(_) => "stuck",
+                Change::Inconsistent(_) => "parity",
+                _ => "χ²",
+            });
         }
         for (peak, sum) in peak_sums.iter_mut().zip(observer.chi2_sums()) {
             *peak = peak.max(*sum);
-        }
-        if (3.0..3.1).contains(&sim.time()) {
-            for (peak, sum) in peak_sums_after_3_s.iter_mut().zip(observer.chi2_sums()) {
-                *peak = peak.max(*sum);
-            }
         }
         let command = law.step(&estimate.measurement, DT);
         observer.set_input(&command);
@@ -165,8 +232,47 @@ fn run_with(
         truth: sq_truth.map(|v| (v / n).sqrt()),
         deflection_error: sq_deflection.map(|v| (v / n).sqrt()),
         flags,
+        flag_tests,
         peak_sums,
-        peak_sums_after_3_s,
+        parity_projection_peak,
+        parity_rms: parity_sq.map(|v| (v / n).sqrt()),
+        parity_peak,
+        parity_after_3_s,
+    }
+}
+
+#[test]
+#[ignore = "a measurement: the kinematic parity residuals (FL, FR, RL, RR, seat) in a healthy minute and every 20 ms from a fault, in the healthy spreads (cargo test --release -p suspd --test observer_estimates -- --ignored --nocapture measurement_kinematic)"]
+fn measurement_kinematic_parity_residuals() {
+    let healthy = run(LawName::AnfsmcEqFixed, 60.0, None);
+    eprintln!(
+        "healthy rms {:.2?} mm, peak {:.2?} mm",
+        healthy.parity_rms.map(|v| v * 1e3),
+        healthy.parity_peak.map(|v| v * 1e3)
+    );
+    for name in sensor::NAMES {
+        for kind in ["bias", "gain"] {
+            let r = run(
+                LawName::AnfsmcEqFixed,
+                3.3,
+                Some(&format!("{name}:{kind}@3")),
+            );
+            let z: Vec<String> = r
+                .parity_after_3_s
+                .iter()
+                .step_by(2)
+                .map(|d| {
+                    format!(
+                        "{:?}",
+                        d.iter()
+                            .zip(healthy.parity_rms)
+                            .map(|(v, s)| (v / s).round() as i64)
+                            .collect::<Vec<_>>()
+                    )
+                })
+                .collect();
+            eprintln!("{name:>16} {kind:<5} {}", z.join(" "));
+        }
     }
 }
 
@@ -216,14 +322,25 @@ fn no_sensor_is_flagged_in_two_minutes_of_a_training_road() {
 /// A fault `kind` on sensor `i` from t = 3 s: the first flag is that sensor's, within
 /// `within` seconds.
 fn first_flag_is_itself(i: usize, kind: &str, within: f64) {
+    first_flag_is_itself_with("", i, kind, within);
+}
+
+/// The kinematic parity test on, as the README's figures have it.
+const PARITY_ON: &str = "parity_persistence = 5";
+
+/// [`first_flag_is_itself`] with `observer_toml` over the default configuration.
+fn first_flag_is_itself_with(observer_toml: &str, i: usize, kind: &str, within: f64) {
     let name = sensor::NAMES[i];
-    let r = run(
-        LawName::AnfsmcEqFixed,
+    let r = run_configured(
+        observer_toml,
+        &format!("{name}:{kind}@3"),
         3.0 + within + 0.1,
-        Some(&format!("{name}:{kind}@3")),
     );
     let first = r.flags.first().copied();
-    eprintln!("{name} {kind}: first flag {first:?}");
+    eprintln!(
+        "{name} {kind}: first flag {first:?} by {:?}",
+        r.flag_tests.first()
+    );
     assert!(
         first.is_some_and(|(t, s)| s == i && (3.0..=3.0 + within).contains(&t)),
         "{name} {kind}: first flag {first:?}"
@@ -258,6 +375,28 @@ fn a_ride_height_bias_of_ten_sigma_is_flagged_as_itself_within_100_ms() {
 }
 
 #[test]
+fn accelerometer_and_gyro_faults_break_the_kinematic_relations_as_themselves() {
+    // The kinematic parity test (README "From the car's sensors"; off by default), the
+    // faults it names on
+    // each of the training seeds 1-3: the pitch gyro's bias within 100 ms (68-76 ms), every
+    // hub's bias and the body accelerometer's within 150 ms (92-136 ms). The gain errors
+    // show only as their sensor's signal moves, and not on every seed in time.
+    first_flag_is_itself_with(PARITY_ON, sensor::PITCH_RATE, "bias", 0.1);
+    for corner in 0..4 {
+        first_flag_is_itself_with(PARITY_ON, sensor::HUB + corner, "bias", 0.15);
+    }
+    first_flag_is_itself_with(PARITY_ON, sensor::BODY_ACCEL, "bias", 0.15);
+}
+
+#[test]
+fn without_the_parity_test_a_hub_bias_goes_unflagged_for_a_second() {
+    // What the test adds: the filter alone (the default) takes a hub's bias up into its
+    // slow states.
+    let r = run_configured("", "hub_fl:bias@3", 4.0);
+    assert!(r.flags.iter().all(|(t, _)| *t < 3.0), "{:?}", r.flags);
+}
+
+#[test]
 fn ideal_sensors_are_never_called_stuck_at_rest_or_on_the_road() {
     // Without noise a reading repeats whenever the car moves less than its DBC resolution
     // in a cycle: at rest it always does, and that is no fault.
@@ -276,50 +415,53 @@ fn ideal_sensors_are_never_called_stuck_at_rest_or_on_the_road() {
 }
 
 #[test]
-#[ignore = "a measurement: prints how soon each sensor's faults are flagged (cargo test --release -p suspd --test observer_estimates -- --ignored --nocapture)"]
+#[ignore = "a measurement: prints how soon each sensor's faults are flagged, on three training seeds (cargo test --release -p suspd --test observer_estimates -- --ignored --nocapture measurement_how)"]
 fn measurement_how_soon_each_sensor_fault_is_flagged() {
-    let mut as_itself = 0;
-    let mut total = 0;
+    const SEEDS: [u64; 3] = [1, 2, 3];
+    let (mut on_every_seed, mut runs_ok, mut faults) = (0, 0, 0);
     for (i, name) in sensor::NAMES.iter().enumerate() {
         for kind in ["stuck", "bias", "gain"] {
-            let r = run(
-                LawName::AnfsmcEqFixed,
-                4.0,
-                Some(&format!("{name}:{kind}@3")),
-            );
-            let first = r.flags.iter().find(|(t, _)| *t >= 3.0).copied();
-            let early = r.flags.iter().filter(|(t, _)| *t < 3.0).count();
-            let verdict = match first {
-                Some((t, s)) if s == i && t - 3.0 <= 0.1 => {
-                    as_itself += 1;
-                    "ok"
-                }
-                Some((_, s)) if s == i => "late",
-                Some(_) => "other",
-                None => "none",
-            };
-            total += 1;
-            eprintln!(
-                "{name:>16} {kind:<5} {verdict:<5} own {:5.0} others {:5.0} {}{}",
-                r.peak_sums_after_3_s[i],
-                (0..13)
-                    .filter(|&j| j != i)
-                    .map(|j| r.peak_sums_after_3_s[j])
-                    .fold(0.0, f64::max),
-                first.map_or("-".into(), |(t, s)| format!(
-                    "{:6.0} ms as {}",
-                    1000.0 * (t - 3.0),
-                    sensor::NAMES[s]
-                )),
-                if early > 0 {
-                    format!("  ({early} flags before the fault)")
-                } else {
-                    String::new()
-                }
-            );
+            let mut verdicts = Vec::new();
+            for seed in SEEDS {
+                let r = run_on(
+                    LawName::AnfsmcEqFixed,
+                    seed,
+                    4.0,
+                    Some(&format!("{name}:{kind}@3")),
+                );
+                let first_at = r.flags.iter().position(|(t, _)| *t >= 3.0);
+                let early = r.flags.iter().filter(|(t, _)| *t < 3.0).count();
+                let verdict = match first_at.map(|k| (r.flags[k], r.flag_tests[k])) {
+                    Some(((t, s), by)) => format!(
+                        "{}{:4.0} ms{} ({by})",
+                        if s == i && t - 3.0 <= 0.1 {
+                            "ok "
+                        } else {
+                            "-- "
+                        },
+                        1000.0 * (t - 3.0),
+                        if s == i {
+                            String::new()
+                        } else {
+                            format!(" as {}", sensor::NAMES[s])
+                        }
+                    ),
+                    None => "-- none within 1 s".into(),
+                };
+                let ok = verdict.starts_with("ok");
+                runs_ok += usize::from(ok && early == 0);
+                verdicts.push((ok && early == 0, verdict));
+            }
+            faults += 1;
+            on_every_seed += usize::from(verdicts.iter().all(|(ok, _)| *ok));
+            let shown: Vec<&str> = verdicts.iter().map(|(_, v)| v.as_str()).collect();
+            eprintln!("{name:>16} {kind:<5} {}", shown.join(" | "));
         }
     }
-    eprintln!("{as_itself} of {total} flagged as themselves within 100 ms");
+    eprintln!(
+        "{on_every_seed} of {faults} flagged as themselves within 100 ms on seeds {SEEDS:?}; {runs_ok} of {} runs",
+        faults * SEEDS.len()
+    );
 }
 
 #[test]
@@ -335,6 +477,10 @@ fn measurement_false_flags_in_ten_minutes_of_iso8608_c() {
                 .collect();
             eprintln!("seed {seed} {law:?}: {} flags {named:?}", r.flags.len());
             eprintln!("  peak window sums {:.0?}", r.peak_sums);
+            eprintln!(
+                "  peak parity projection {:.1} spreads",
+                r.parity_projection_peak
+            );
         }
     }
 }

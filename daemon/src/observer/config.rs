@@ -74,6 +74,22 @@ pub struct ObserverConfig {
     /// integrated and high-passed at this corner (0: the filter's own positions, which rest
     /// on the road model's slow mean and miss much of a single-wheel bump).
     pub position_high_pass: f64,
+    /// Cycles of each stretch T of the kinematic parity test (the residuals span 2T).
+    pub parity_stretch_cycles: usize,
+    /// Cycles each reading is averaged over before the parity test.
+    pub parity_smoothing_cycles: usize,
+    /// The projection, in the residuals' spreads, over which the parity test names a sensor.
+    pub parity_threshold: f64,
+    /// Cycles in a row the projection must stay over it (0, the default: no parity test; 5
+    /// for the figures in the README).
+    pub parity_persistence: u32,
+    /// s: time constant of the residuals' slow mean (the accelerometers' offsets).
+    pub parity_mean_time: f64,
+    /// s: time constant of their spread.
+    pub parity_spread_time: f64,
+    /// How much of the estimated sampling error (accelerations that jump between samples)
+    /// is added to the residuals' spreads: 1 the estimate, 0 none.
+    pub parity_sampling_error: f64,
 }
 
 impl Default for ObserverConfig {
@@ -106,6 +122,13 @@ impl Default for ObserverConfig {
             frozen_cycles: 10,
             frozen_motion: 1.0,
             position_high_pass: 0.2,
+            parity_stretch_cycles: 50,
+            parity_smoothing_cycles: 10,
+            parity_threshold: 7.0,
+            parity_persistence: 0,
+            parity_mean_time: 2.0,
+            parity_spread_time: 10.0,
+            parity_sampling_error: 1.0,
         }
     }
 }
@@ -177,11 +200,21 @@ impl ObserverConfig {
             ("chi2_peer_ratio", self.chi2_peer_ratio),
             ("chi2_pause_travel", self.chi2_pause_travel),
             ("frozen_motion", self.frozen_motion),
+            ("parity_threshold", self.parity_threshold),
+            ("parity_mean_time", self.parity_mean_time),
+            ("parity_spread_time", self.parity_spread_time),
         ];
         for (key, v) in positive {
             if !(v.is_finite() && v > 0.0) {
                 return Err((key, v, "must be a finite number above zero"));
             }
+        }
+        if !(self.parity_sampling_error.is_finite() && self.parity_sampling_error >= 0.0) {
+            return Err((
+                "parity_sampling_error",
+                self.parity_sampling_error,
+                "must be a finite number, zero or above",
+            ));
         }
         if !(self.position_high_pass.is_finite() && self.position_high_pass >= 0.0) {
             return Err((
@@ -189,6 +222,14 @@ impl ObserverConfig {
                 self.position_high_pass,
                 "must be a finite number, zero or above",
             ));
+        }
+        for (key, v) in [
+            ("parity_stretch_cycles", self.parity_stretch_cycles),
+            ("parity_smoothing_cycles", self.parity_smoothing_cycles),
+        ] {
+            if !(1..=1000).contains(&v) {
+                return Err((key, v as f64, "must lie in 1..=1000 cycles"));
+            }
         }
         if !(1..=1000).contains(&self.chi2_window) {
             return Err((

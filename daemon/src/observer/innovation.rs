@@ -7,7 +7,7 @@
 //! flag every window starts again, since the innovations that follow come from another gain.
 //! A flagged sensor is used again once its sum has stayed below the threshold for the
 //! configured run of cycles. A sensor whose reading froze ([`super::frozen`]) is flagged
-//! through here too.
+//! through here too, and so is one the kinematic parity test names ([`super::isolation`]).
 
 use super::model::NY;
 
@@ -42,6 +42,8 @@ pub enum Change {
     Flagged(usize),
     /// This sensor's reading is frozen while the car moves: flagged from now on.
     Frozen(usize),
+    /// This sensor breaks the kinematic relations between the sensors: flagged from now on.
+    Inconsistent(usize),
     /// This sensor is used again.
     Cleared(usize),
 }
@@ -101,6 +103,36 @@ impl InnovationMonitor {
         Change::Frozen(i)
     }
 
+    /// Whether the tests run (the start-up wait is over).
+    pub fn testing(&self) -> bool {
+        self.started >= self.start_cycles
+    }
+
+    /// The threshold of sensor `i`'s sum.
+    pub fn threshold_of(&self, i: usize) -> f64 {
+        use super::model::sensor::RIDE;
+        if (RIDE..RIDE + 4).contains(&i) {
+            self.ride_threshold
+        } else {
+            self.threshold
+        }
+    }
+
+    /// Flags sensor `i` on the kinematic parity test's finding: left out of the update and
+    /// cleared as a χ² flag is.
+    pub fn flag_by_parity(&mut self, i: usize) -> Change {
+        self.flag_frozen(i);
+        Change::Inconsistent(i)
+    }
+
+    /// The flag this cycle raised on sensor `from` moved to `to`, on the kinematic parity
+    /// test's finding (the two move one relation alike, and the test tells them apart).
+    pub fn reassign(&mut self, from: usize, to: usize) -> Change {
+        self.flagged[from] = false;
+        self.flags[from] = self.flags[from].saturating_sub(1);
+        self.flag_by_parity(to)
+    }
+
     /// A flagged sensor whose reading is still frozen: its run below the threshold starts
     /// again, so it is not used again while it stays frozen.
     pub fn hold(&mut self, i: usize) {
@@ -127,13 +159,7 @@ impl InnovationMonitor {
     }
 
     fn over(&self, i: usize) -> bool {
-        use super::model::sensor::RIDE;
-        let threshold = if (RIDE..RIDE + 4).contains(&i) {
-            self.ride_threshold
-        } else {
-            self.threshold
-        };
-        self.sums[i] > threshold
+        self.sums[i] > self.threshold_of(i)
     }
 
     fn restart_windows(&mut self) {

@@ -102,6 +102,11 @@ pub const RESOLUTION: [f64; NY] = [
     1e-4, 1e-4, 1e-4, 1e-4, 0.05, 0.05, 0.05, 0.05, 0.005, 0.001, 0.001, 0.005, 1e-4,
 ];
 
+/// DBC range (±) of the SENSOR signals: a reading at its limit may have been clipped.
+pub const RANGE: [f64; NY] = [
+    0.4, 0.4, 0.4, 0.4, 200.0, 200.0, 200.0, 200.0, 20.0, 4.0, 4.0, 20.0, 0.4,
+];
+
 /// The continuous model.
 struct Continuous {
     /// ẋ = A x + B u + Bf f + (road and bias walks).

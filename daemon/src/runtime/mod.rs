@@ -284,6 +284,10 @@ fn telemetry_loop(events: Receiver<Telemetry>) {
                 sensor = sensor::NAMES[i],
                 "sensor stuck (its reading frozen while the car moves): left out of the observer's update"
             ),
+            Telemetry::SensorTest(Change::Inconsistent(i)) => tracing::warn!(
+                sensor = sensor::NAMES[i],
+                "sensor flagged by the kinematic parity test (it disagrees with the others' rigid-body relations): left out of the observer's update"
+            ),
             Telemetry::SensorTest(Change::Cleared(i)) => tracing::info!(
                 sensor = sensor::NAMES[i],
                 "sensor cleared: used by the observer again"

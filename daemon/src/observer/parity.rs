@@ -202,6 +202,16 @@ impl KinematicParity {
     /// One cycle's reading; the residuals once 2T of consecutive readings are in (and the
     /// smoothing's).
     pub fn observe(&mut self, reading: &[f64; NY]) -> Option<Residuals> {
+        // A non-finite reading would poison the running sums for good: held back as a
+        // clipped one, its place taken by zero.
+        let finite = reading.iter().all(|v| v.is_finite());
+        let reading = &std::array::from_fn(|i| {
+            if reading[i].is_finite() {
+                reading[i]
+            } else {
+                0.0
+            }
+        });
         let m = self.smoothing.len();
         let deflections = [
             sensor::RIDE,
@@ -210,7 +220,8 @@ impl KinematicParity {
             sensor::RIDE + 3,
             sensor::SEAT_DEFLECTION,
         ];
-        if (0..NY).any(|i| reading[i].abs() >= RANGE[i] - RESOLUTION[i])
+        if !finite
+            || (0..NY).any(|i| reading[i].abs() >= RANGE[i] - RESOLUTION[i])
             || deflections
                 .iter()
                 .any(|&i| reading[i].abs() > self.near_stops)
@@ -366,6 +377,25 @@ mod tests {
             assert_eq!(p.observe(&reading(&v, k as f64 * dt)), None, "cycle {k}");
         }
         assert!(p.observe(&reading(&v, 311.0 * dt)).is_some());
+    }
+
+    #[test]
+    fn a_non_finite_reading_is_held_back_and_leaves_the_sums_usable() {
+        let v = Vehicle::default();
+        let dt = 0.002;
+        let mut p = KinematicParity::new(&v, 50, 10, 1.0, dt);
+        for k in 0..200 {
+            p.observe(&reading(&v, k as f64 * dt));
+        }
+        let mut y = reading(&v, 200.0 * dt);
+        y[sensor::BODY_ACCEL] = f64::NAN;
+        assert_eq!(p.observe(&y), None);
+        let mut last = None;
+        for k in 201..400 {
+            last = p.observe(&reading(&v, k as f64 * dt));
+        }
+        let r = last.expect("residuals again");
+        assert!(r.iter().all(|v| v.abs() < 2e-6), "{r:?}");
     }
 
     #[test]

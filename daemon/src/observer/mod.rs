@@ -20,6 +20,7 @@ pub mod model;
 pub mod parity;
 pub mod rate_positions;
 pub mod riccati;
+pub mod triangle_sums;
 
 use nalgebra::SVector;
 

@@ -30,6 +30,7 @@
 //! weights, for the isolation to add to the residual's spread.
 
 use super::model::{sensor, NY, RANGE, RESOLUTION};
+use super::triangle_sums::TriangleSums;
 use crate::vehicle::Vehicle;
 
 /// Residuals: the four corners, then the seat.
@@ -52,9 +53,8 @@ pub struct KinematicParity {
     history: Vec<[f64; NY]>,
     next: usize,
     filled: usize,
-    recent: [f64; NY],
-    older: [f64; NY],
-    triangle: [f64; NY],
+    /// The triangle sums of the averaged accelerations and rates (SUMMED's order).
+    sums: TriangleSums<{ SUMMED.len() }>,
     /// Cycles until a clipped reading, or one near the bump stops, has left the sums.
     clipped: usize,
     /// m: a deflection beyond this is near the bump stops.
@@ -76,56 +76,7 @@ const ROUGH: [usize; 6] = [
     sensor::SEAT_ACCEL,
 ];
 
-/// Triangle-weighted sums (weights 1, 2, .. n, .. 2, 1 over lags 1..2n−1) of K signals, run
-/// from two box sums of n.
-#[derive(Debug, Clone)]
-struct TriangleSums<const K: usize> {
-    n: usize,
-    ring: Vec<[f64; K]>,
-    next: usize,
-    filled: usize,
-    recent: [f64; K],
-    older: [f64; K],
-    triangle: [f64; K],
-}
-
-impl<const K: usize> TriangleSums<K> {
-    fn new(n: usize) -> Self {
-        TriangleSums {
-            n,
-            ring: vec![[0.0; K]; 2 * n + 1],
-            next: 0,
-            filled: 0,
-            recent: [0.0; K],
-            older: [0.0; K],
-            triangle: [0.0; K],
-        }
-    }
-
-    fn restart(&mut self) {
-        *self = Self::new(self.n);
-    }
-
-    /// One cycle's values; the sums over the cycles before it.
-    fn push(&mut self, x: [f64; K]) -> &[f64; K] {
-        let len = self.ring.len();
-        let ago = |lag: usize| (self.next + len - lag) % len;
-        let (mid, old) = (self.ring[ago(self.n)], self.ring[ago(2 * self.n)]);
-        let (has_mid, has_old) = (self.filled >= self.n, self.filled >= 2 * self.n);
-        for k in 0..K {
-            self.triangle[k] += self.recent[k] - self.older[k];
-            self.recent[k] += x[k] - if has_mid { mid[k] } else { 0.0 };
-            self.older[k] +=
-                if has_mid { mid[k] } else { 0.0 } - if has_old { old[k] } else { 0.0 };
-        }
-        self.ring[self.next] = x;
-        self.next = (self.next + 1) % len;
-        self.filled = (self.filled + 1).min(len);
-        &self.triangle
-    }
-}
-
-/// The accelerometers and gyros, whose readings are summed.
+/// The accelerometers and gyros, whose readings are summed, in `summed`'s order.
 const SUMMED: [usize; 8] = [
     sensor::HUB,
     sensor::HUB + 1,
@@ -136,6 +87,15 @@ const SUMMED: [usize; 8] = [
     sensor::ROLL_RATE,
     sensor::SEAT_ACCEL,
 ];
+
+/// Where each summed reading sits in the triangle sums.
+mod summed {
+    pub const HUB: usize = 0;
+    pub const BODY_ACCEL: usize = 4;
+    pub const PITCH_RATE: usize = 5;
+    pub const ROLL_RATE: usize = 6;
+    pub const SEAT_ACCEL: usize = 7;
+}
 
 impl KinematicParity {
     /// Residuals over stretches of `n` cycles of `dt` (T = n dt), of readings averaged over
@@ -155,9 +115,7 @@ impl KinematicParity {
             history: vec![[0.0; NY]; 2 * n + 1],
             next: 0,
             filled: 0,
-            recent: [0.0; NY],
-            older: [0.0; NY],
-            triangle: [0.0; NY],
+            sums: TriangleSums::new(n),
             clipped: 0,
             near_stops,
             raw: [[0.0; ROUGH.len()]; 2],
@@ -179,9 +137,7 @@ impl KinematicParity {
         self.smoothed = [0.0; NY];
         self.next = 0;
         self.filled = 0;
-        self.recent = [0.0; NY];
-        self.older = [0.0; NY];
-        self.triangle = [0.0; NY];
+        self.sums.restart();
         self.clipped = 0;
         self.raw_filled = 0;
         self.roughness.restart();
@@ -259,39 +215,31 @@ impl KinematicParity {
         self.next = (self.next + 1) % len;
         self.filled = (self.filled + 1).min(len);
         let n = self.n;
-        // The triangle's sum leaves this cycle's reading out (its weight is zero): the
-        // sums of the cycle before are its step.
+        let triangle = *self.sums.push(std::array::from_fn(|k| y[SUMMED[k]]));
         let filled = self.filled;
-        for i in SUMMED {
-            let (now, mid, old) = (y[i], self.ago(n)[i], self.ago(2 * n)[i]);
-            self.triangle[i] += self.recent[i] - self.older[i];
-            self.recent[i] += now - if filled > n { mid } else { 0.0 };
-            self.older[i] +=
-                if filled > n { mid } else { 0.0 } - if filled > 2 * n { old } else { 0.0 };
-        }
         if filled < len || clipped {
             return None;
         }
         let dt2 = self.dt * self.dt;
         let second_difference = |i: usize| y[i] - 2.0 * self.ago(n)[i] + self.ago(2 * n)[i];
         // θ(t) − 2θ(t−T) + θ(t−2T) from the rates, trapezoidal: exact for a rate linear in time.
-        let angle = |i: usize| {
+        let angle = |i: usize, k: usize| {
             self.dt
-                * (self.recent[i] - self.older[i] + self.ago(n)[i]
-                    - 0.5 * (y[i] + self.ago(2 * n)[i]))
+                * (self.sums.box_difference(k) + self.ago(n)[i] - 0.5 * (y[i] + self.ago(2 * n)[i]))
         };
-        let (pitch, roll) = (angle(sensor::PITCH_RATE), angle(sensor::ROLL_RATE));
-        let body = dt2 * self.triangle[sensor::BODY_ACCEL];
+        let pitch = angle(sensor::PITCH_RATE, summed::PITCH_RATE);
+        let roll = angle(sensor::ROLL_RATE, summed::ROLL_RATE);
+        let body = dt2 * triangle[summed::BODY_ACCEL];
         let mut r = [0.0; NR];
         for (c, (x, yc)) in self.corners.iter().enumerate() {
             let corner = body - x * pitch + yc * roll;
-            let wheel = dt2 * self.triangle[sensor::HUB + c];
+            let wheel = dt2 * triangle[summed::HUB + c];
             r[c] = second_difference(sensor::RIDE + c) - (corner - wheel);
         }
         let (sx, sy) = self.seat;
         let mount = body - sx * pitch + sy * roll;
         r[4] = second_difference(sensor::SEAT_DEFLECTION)
-            - (dt2 * self.triangle[sensor::SEAT_ACCEL] - mount);
+            - (dt2 * triangle[summed::SEAT_ACCEL] - mount);
         // Errors of opposite signs cancel: their root sum of squares, each at its weight
         // (about n times the triangle sum of the squares).
         let body_rough = rough[4];
@@ -396,6 +344,21 @@ mod tests {
         }
         let r = last.expect("residuals again");
         assert!(r.iter().all(|v| v.abs() < 2e-6), "{r:?}");
+    }
+
+    #[test]
+    fn each_summed_reading_is_where_the_residuals_look_for_it() {
+        let places = [
+            (summed::HUB, sensor::HUB),
+            (summed::HUB + 3, sensor::HUB + 3),
+            (summed::BODY_ACCEL, sensor::BODY_ACCEL),
+            (summed::PITCH_RATE, sensor::PITCH_RATE),
+            (summed::ROLL_RATE, sensor::ROLL_RATE),
+            (summed::SEAT_ACCEL, sensor::SEAT_ACCEL),
+        ];
+        for (k, i) in places {
+            assert_eq!(SUMMED[k], i, "{}", sensor::NAMES[i]);
+        }
     }
 
     #[test]

@@ -83,6 +83,22 @@ pub struct DeviceForces {
 }
 
 impl DeviceForces {
+    /// Halfway between these forces and `other` (a damper switched to or from variable
+    /// damping takes `other`'s kind).
+    pub fn halfway_to(&self, other: &DeviceForces) -> DeviceForces {
+        let mean = |a: f64, b: f64| 0.5 * (a + b);
+        DeviceForces {
+            corner_force: std::array::from_fn(|i| {
+                mean(self.corner_force[i], other.corner_force[i])
+            }),
+            variable_damping: match (self.variable_damping, other.variable_damping) {
+                (Some(a), Some(b)) => Some(std::array::from_fn(|i| mean(a[i], b[i]))),
+                (_, b) => b,
+            },
+            seat_force: mean(self.seat_force, other.seat_force),
+        }
+    }
+
     /// Passive car: no active force, passive dampers.
     pub const PASSIVE: DeviceForces = DeviceForces {
         corner_force: [0.0; 4],

@@ -1,13 +1,15 @@
 //! Fixed-step RK4 integration of the car over a road, with its suspension devices and the
 //! metrics recorder. The plant step is independent of the bus rate; the road is evaluated at
-//! the RK4 stage times; device forces are held over a step.
+//! the RK4 stage times; device forces move linearly over a step from the devices' state at
+//! its start to their state at its end, so what the sensors read at a step's start (the
+//! devices' state then) is the force acting on the car.
 
 use crate::actuator::{ActuatorCommand, Actuators, Watchdog};
 use crate::metrics::{Metrics, MetricsRecorder};
 use crate::model::{Car, DeviceForces, Internals, State, STATES};
 use crate::road::Road;
 
-/// One RK4 step of length `h` from time `t`.
+/// One RK4 step of length `h` from time `t`, the devices' forces constant.
 pub fn rk4_step(
     car: &Car,
     road: &dyn Road,
@@ -16,12 +18,27 @@ pub fn rk4_step(
     h: f64,
     devices: &DeviceForces,
 ) -> State {
-    let f = |t: f64, x: &State| car.derivative(x, &road.heights(t), devices).0;
+    rk4_step_ramped(car, road, x, t, h, devices, devices)
+}
+
+/// One RK4 step of length `h` from time `t` with the devices' forces moving linearly from
+/// `from` to `to` over the step, as a real actuator's force moves (continuously).
+pub fn rk4_step_ramped(
+    car: &Car,
+    road: &dyn Road,
+    x: &State,
+    t: f64,
+    h: f64,
+    from: &DeviceForces,
+    to: &DeviceForces,
+) -> State {
+    let mid = from.halfway_to(to);
+    let f = |t: f64, x: &State, d: &DeviceForces| car.derivative(x, &road.heights(t), d).0;
     let axpy = |x: &State, k: &State, a: f64| -> State { std::array::from_fn(|i| x[i] + a * k[i]) };
-    let k1 = f(t, x);
-    let k2 = f(t + 0.5 * h, &axpy(x, &k1, 0.5 * h));
-    let k3 = f(t + 0.5 * h, &axpy(x, &k2, 0.5 * h));
-    let k4 = f(t + h, &axpy(x, &k3, h));
+    let k1 = f(t, x, from);
+    let k2 = f(t + 0.5 * h, &axpy(x, &k1, 0.5 * h), &mid);
+    let k3 = f(t + 0.5 * h, &axpy(x, &k2, 0.5 * h), &mid);
+    let k4 = f(t + h, &axpy(x, &k3, h), to);
     std::array::from_fn(|i| x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
 }
 
@@ -125,16 +142,18 @@ impl Simulation {
 
     /// One plant step.
     pub fn step(&mut self) -> StepReport {
+        let from = self.actuators.devices();
         let (devices, watchdog_tripped) = self.actuators.advance(self.time, self.dt);
         let road = self.road.heights(self.time);
-        let (derivative, internals) = self.car.derivative(&self.state, &road, &devices);
+        let (derivative, internals) = self.car.derivative(&self.state, &road, &from);
         self.metrics.record(&self.state, &derivative, &internals);
-        self.state = rk4_step(
+        self.state = rk4_step_ramped(
             &self.car,
             self.road.as_ref(),
             &self.state,
             self.time,
             self.dt,
+            &from,
             &devices,
         );
         self.step += 1;

@@ -66,6 +66,9 @@ pub struct ParityIsolation {
     directions: [[f64; NR]; 8],
     mean: [f64; NR],
     variance: [f64; NR],
+    /// The slow mean of each residual's squared sampling error, which its learnt variance
+    /// already holds.
+    usual_sampling: [f64; NR],
     samples: u64,
     run: u32,
     leading: Option<usize>,
@@ -97,6 +100,7 @@ impl ParityIsolation {
             directions,
             mean: [0.0; NR],
             variance: [0.0; NR],
+            usual_sampling: [0.0; NR],
             samples: 0,
             run: 0,
             leading: None,
@@ -109,6 +113,7 @@ impl ParityIsolation {
     pub fn reset(&mut self) {
         self.mean = [0.0; NR];
         self.variance = [0.0; NR];
+        self.usual_sampling = [0.0; NR];
         self.samples = 0;
         self.run = 0;
         self.leading = None;
@@ -146,7 +151,12 @@ impl ParityIsolation {
     /// One cycle's residuals and their sampling errors (added to their spreads); the
     /// suspect named, if this cycle completes its run.
     pub fn observe(&mut self, r: &Residuals, sampling_error: &Residuals) -> Option<Suspect> {
-        let spread: [f64; NR] = std::array::from_fn(|j| self.spread(j).hypot(sampling_error[j]));
+        // Only the sampling error beyond its usual level widens the spread: the rest is in
+        // the learnt variance already.
+        let spread: [f64; NR] = std::array::from_fn(|j| {
+            let excess = sampling_error[j] * sampling_error[j] - self.usual_sampling[j];
+            self.spread(j).hypot(excess.max(0.0).sqrt())
+        });
         let z: [f64; NR] = std::array::from_fn(|j| (r[j] - self.mean[j]) / spread[j]);
         for (h, d) in self.directions.iter().enumerate() {
             let u: [f64; NR] = std::array::from_fn(|j| d[j] / spread[j]);
@@ -190,10 +200,12 @@ impl ParityIsolation {
         let n = self.samples as f64;
         let mean_gain = (1.0 / n).max(self.dt / self.settings.mean_time);
         let spread_gain = (1.0 / n).max(self.dt / self.settings.spread_time);
-        for ((value, mean), variance) in r.iter().zip(&mut self.mean).zip(&mut self.variance) {
-            let d = value - *mean;
-            *mean += mean_gain * d;
-            *variance += spread_gain * (d * d - *variance);
+        for j in 0..NR {
+            let d = r[j] - self.mean[j];
+            self.mean[j] += mean_gain * d;
+            self.variance[j] += spread_gain * (d * d - self.variance[j]);
+            let e2 = sampling_error[j] * sampling_error[j];
+            self.usual_sampling[j] += spread_gain * (e2 - self.usual_sampling[j]);
         }
         None
     }
@@ -267,6 +279,28 @@ mod tests {
             });
             assert_eq!(p.observe(&r, &[0.0; NR]), None, "cycle {k}");
         }
+    }
+
+    #[test]
+    fn only_a_sampling_error_beyond_its_usual_level_holds_a_suspect_back() {
+        let sigma = 3e-4;
+        let usual = [2.0 * sigma; NR];
+        let mut p = isolation();
+        for k in 0..2000 {
+            let r = std::array::from_fn(|j| 0.001 + sigma * noise(k, j));
+            assert_eq!(p.observe(&r, &usual), None, "cycle {k}");
+        }
+        // 9 spreads at the rear-left corner: named with the usual sampling error (in the
+        // learnt spread already), not while that error is five times its usual level.
+        let off = |k: u64| -> Residuals {
+            std::array::from_fn(|j| {
+                0.001 + sigma * noise(k, j) + if j == 2 { 9.0 * sigma } else { 0.0 }
+            })
+        };
+        let spiking = (2000..2010).find_map(|k| p.observe(&off(k), &usual.map(|e| 5.0 * e)));
+        assert_eq!(spiking, None);
+        let usual_level = (2010..2020).find_map(|k| p.observe(&off(k), &usual));
+        assert_eq!(usual_level, Some(Suspect::Corner(2)));
     }
 
     #[test]

@@ -27,7 +27,8 @@
 //! when it jumps between two samples (a bump's edge, a damper switched). Each residual comes
 //! with an estimate of that error from the accelerations' second differences (the trapezoid
 //! rule's error is dt³ a''/12 per cycle), their root sum of squares at the triangle's
-//! weights, for the isolation to add to the residual's spread.
+//! weights, for the isolation to add to the residual's spread where it exceeds its usual
+//! level (which the learnt spread holds).
 
 use super::model::{sensor, NY, RANGE, RESOLUTION};
 use super::triangle_sums::TriangleSums;

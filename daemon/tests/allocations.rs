@@ -102,9 +102,11 @@ fn observer_cycles_allocate_nothing(config: &suspd::observer::ObserverConfig) {
     }
     let before = allocations();
     for k in 50..4050 {
-        // Every third cycle without a reading: the predict-only path too.
+        // Every third cycle without a reading (the predict-only path), and ten in a row
+        // every second (a gap: the tests' sums start again).
         let y = reading(k);
-        std::hint::black_box(observer.step((k % 3 != 0).then_some(&y)));
+        let missing = k % 3 == 0 || k % 500 < 10;
+        std::hint::black_box(observer.step((!missing).then_some(&y)));
         observer.set_input(&command);
     }
     let allocations = allocations() - before;

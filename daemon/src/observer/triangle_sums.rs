@@ -32,9 +32,14 @@ impl<const K: usize> TriangleSums<K> {
         }
     }
 
-    /// Forgets every value.
+    /// Forgets every value (in place: no allocation, it runs on the control thread).
     pub fn restart(&mut self) {
-        *self = Self::new(self.n);
+        self.ring.fill([0.0; K]);
+        self.next = 0;
+        self.filled = 0;
+        self.recent = [0.0; K];
+        self.older = [0.0; K];
+        self.triangle = [0.0; K];
     }
 
     /// One cycle's values; the triangle sums over the cycles before it (this one's weight

@@ -7,6 +7,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 use suspd::config::Measurements;
 use suspd::laws::{LawConfig, LawName};
+use suspd::observer::ObserverConfig;
 
 use crate::lockstep::run;
 use crate::paper::{self, PaperLaw};
@@ -75,10 +76,11 @@ pub fn paper_goal() -> [f64; 8] {
     out
 }
 
-/// Every law of [`LAWS`] on every case (in parallel).
+/// Every law of [`LAWS`] on every case (in parallel), the observer's settings `observer`.
 pub fn table(
     cases: &[Case],
     laws: &LawConfig,
+    observer: &ObserverConfig,
     measurements: Measurements,
 ) -> Result<Vec<Row>, String> {
     let goal = paper_goal();
@@ -88,6 +90,7 @@ pub fn table(
             let mut bench = case.bench().map_err(|e| format!("{}: {e}", case.label()))?;
             bench.measurements = measurements;
             bench.laws = laws.clone();
+            bench.observer = observer.clone();
             let passive = run(&bench.spec(LawName::Passive), |_| {})
                 .map_err(|e| format!("passive on {}: {e}", case.label()))?
                 .metrics;

@@ -24,7 +24,13 @@ fn the_validation_table_has_every_law_on_every_case_and_counts_the_papers_figure
         short("paper-bumps", 1, 6.0, CarChange::Nominal),
         short("iso8608:C", 101, 4.0, CarChange::Springs(0.7)),
     ];
-    let rows = hil::validation::table(&cases, &LawConfig::default(), Measurements::Sensor).unwrap();
+    let rows = hil::validation::table(
+        &cases,
+        &LawConfig::default(),
+        &Default::default(),
+        Measurements::Sensor,
+    )
+    .unwrap();
     assert_eq!(rows.len(), cases.len() * LAWS.len());
     let goal = paper_goal();
     for case in &cases {

@@ -98,6 +98,10 @@ struct ValidationArgs {
     /// its true state (the lab oracle).
     #[arg(long, value_parser = ["sensor", "state"], default_value = "sensor")]
     measurements: String,
+    /// The observer's settings: a suspd config file, whose `[observer]` table is used
+    /// (default: suspd's defaults).
+    #[arg(long, value_name = "FILE")]
+    observer: Option<PathBuf>,
     /// Output directory.
     #[arg(long, default_value = "out/validation")]
     out: PathBuf,
@@ -378,14 +382,7 @@ fn compare(args: &CompareArgs) -> Result<()> {
         bench.car = plant_emulator::CarParams::from_file(path)?;
     }
     if let Some(path) = &args.observer {
-        let observer = suspd::config::Config::from_file(path)?.observer;
-        observer
-            .check()
-            .map_err(
-                |(key, value, rule)| suspd::observer::ObserverError::Invalid { key, value, rule },
-            )
-            .with_context(|| path.display().to_string())?;
-        bench.observer = observer;
+        bench.observer = observer_from(path)?;
     }
     if args.state_positions == "absolute" {
         bench.state_positions = suspd::config::StatePositions::Absolute;
@@ -721,14 +718,29 @@ fn plots_from_csv(dir: &Path) -> Result<()> {
     Ok(())
 }
 
+/// The `[observer]` table of the suspd config file at `path`, checked.
+fn observer_from(path: &Path) -> Result<suspd::observer::ObserverConfig> {
+    let observer = suspd::config::Config::from_file(path)?.observer;
+    observer
+        .check()
+        .map_err(|(key, value, rule)| suspd::observer::ObserverError::Invalid { key, value, rule })
+        .with_context(|| path.display().to_string())?;
+    Ok(observer)
+}
+
 fn validation(args: &ValidationArgs) -> Result<()> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
     eprintln!("hil validation: Table I's laws on every validation case");
     let measurements = measurements_named(&args.measurements);
+    let observer = match &args.observer {
+        Some(path) => observer_from(path)?,
+        None => suspd::observer::ObserverConfig::default(),
+    };
     let rows = hil::validation::table(
         &hil::tune::sets::validation(),
         &suspd::laws::LawConfig::default(),
+        &observer,
         measurements,
     )
     .map_err(|e| anyhow::anyhow!(e))?;

@@ -77,15 +77,15 @@ fn a_control_cycle_allocates_nothing_for_any_law() {
 #[test]
 fn an_observer_cycle_allocates_nothing() {
     use suspd::observer::ObserverConfig;
+    // Readings unrelated to one another: the parity test names suspects and fits corners.
     observer_cycles_allocate_nothing(&ObserverConfig::default());
 }
 
 #[test]
-fn an_observer_cycle_with_the_parity_test_on_allocates_nothing() {
+fn an_observer_cycle_without_the_parity_test_allocates_nothing() {
     use suspd::observer::ObserverConfig;
-    // Readings unrelated to one another: the parity test names suspects and fits corners.
     observer_cycles_allocate_nothing(&ObserverConfig {
-        parity_persistence: 5,
+        parity_persistence: 0,
         ..Default::default()
     });
 }

@@ -325,9 +325,6 @@ fn first_flag_is_itself(i: usize, kind: &str, within: f64) {
     first_flag_is_itself_with("", i, kind, within);
 }
 
-/// The kinematic parity test on, as the README's figures have it.
-const PARITY_ON: &str = "parity_persistence = 5";
-
 /// [`first_flag_is_itself`] with `observer_toml` over the default configuration.
 fn first_flag_is_itself_with(observer_toml: &str, i: usize, kind: &str, within: f64) {
     let name = sensor::NAMES[i];
@@ -375,24 +372,23 @@ fn a_ride_height_bias_of_ten_sigma_is_flagged_as_itself_within_100_ms() {
 }
 
 #[test]
-fn accelerometer_and_gyro_faults_break_the_kinematic_relations_as_themselves() {
-    // The kinematic parity test (README "From the car's sensors"; off by default), the
-    // faults it names on
-    // each of the training seeds 1-3: the pitch gyro's bias within 100 ms (68-76 ms), every
-    // hub's bias and the body accelerometer's within 150 ms (92-136 ms). The gain errors
-    // show only as their sensor's signal moves, and not on every seed in time.
-    first_flag_is_itself_with(PARITY_ON, sensor::PITCH_RATE, "bias", 0.1);
+fn accelerometer_and_gyro_biases_break_the_kinematic_relations_as_themselves_within_100_ms() {
+    // The kinematic parity test (README "From the car's sensors") names them on the
+    // training seed 1 after 44 ms (pitch gyro), 54 ms (roll gyro), 64-76 ms (hubs) and
+    // 94 ms (body accelerometer). The gain errors show only as their sensor's signal
+    // moves, and not on every seed in time.
+    first_flag_is_itself(sensor::PITCH_RATE, "bias", 0.1);
+    first_flag_is_itself(sensor::ROLL_RATE, "bias", 0.1);
     for corner in 0..4 {
-        first_flag_is_itself_with(PARITY_ON, sensor::HUB + corner, "bias", 0.15);
+        first_flag_is_itself(sensor::HUB + corner, "bias", 0.1);
     }
-    first_flag_is_itself_with(PARITY_ON, sensor::BODY_ACCEL, "bias", 0.15);
+    first_flag_is_itself(sensor::BODY_ACCEL, "bias", 0.1);
 }
 
 #[test]
 fn without_the_parity_test_a_hub_bias_goes_unflagged_for_a_second() {
-    // What the test adds: the filter alone (the default) takes a hub's bias up into its
-    // slow states.
-    let r = run_configured("", "hub_fl:bias@3", 4.0);
+    // What the test adds: the filter alone takes a hub's bias up into its slow states.
+    let r = run_configured("parity_persistence = 0", "hub_fl:bias@3", 4.0);
     assert!(r.flags.iter().all(|(t, _)| *t < 3.0), "{:?}", r.flags);
 }
 

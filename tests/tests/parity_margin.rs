@@ -1,6 +1,6 @@
 //! The kinematic parity test's margin on the training set: its largest projection on every
-//! training case under the tuned laws, against its threshold (the test on, as
-//! `parity_persistence = 5`; $PARITY_SAMPLING_ERROR sets `parity_sampling_error`).
+//! training case under the tuned laws, against its threshold ($PARITY_SAMPLING_ERROR sets
+//! `parity_sampling_error`).
 
 #![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 
@@ -35,7 +35,6 @@ fn measurement_parity_projection_on_the_training_set() {
             )
             .unwrap();
             bench.measurements = Measurements::Sensor;
-            bench.observer.parity_persistence = 5;
             bench.observer.parity_sampling_error = factor;
             case.car.apply(&mut bench.car);
             let out = run(&bench.spec(law), |_| {}).unwrap();

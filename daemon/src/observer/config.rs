@@ -80,8 +80,7 @@ pub struct ObserverConfig {
     pub parity_smoothing_cycles: usize,
     /// The projection, in the residuals' spreads, over which the parity test names a sensor.
     pub parity_threshold: f64,
-    /// Cycles in a row the projection must stay over it (0, the default: no parity test; 5
-    /// for the figures in the README).
+    /// Cycles in a row the projection must stay over it (0: no parity test).
     pub parity_persistence: u32,
     /// s: time constant of the residuals' slow mean (the accelerometers' offsets).
     pub parity_mean_time: f64,
@@ -125,7 +124,7 @@ impl Default for ObserverConfig {
             parity_stretch_cycles: 50,
             parity_smoothing_cycles: 10,
             parity_threshold: 7.0,
-            parity_persistence: 0,
+            parity_persistence: 5,
             parity_mean_time: 2.0,
             parity_spread_time: 10.0,
             parity_sampling_error: 1.0,

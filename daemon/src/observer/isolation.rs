@@ -148,8 +148,8 @@ impl ParityIsolation {
         self.variance[j].sqrt().max(self.settings.spread_floor[j])
     }
 
-    /// One cycle's residuals and their sampling errors (added to their spreads); the
-    /// suspect named, if this cycle completes its run.
+    /// One cycle's residuals and their sampling errors (what exceeds their usual level widens
+    /// the spreads); the suspect named, if this cycle completes its run.
     pub fn observe(&mut self, r: &Residuals, sampling_error: &Residuals) -> Option<Suspect> {
         // Only the sampling error beyond its usual level widens the spread: the rest is in
         // the learnt variance already.

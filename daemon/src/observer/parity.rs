@@ -310,14 +310,20 @@ mod tests {
         }
     }
 
-    #[test]
-    fn a_reading_at_its_range_limit_holds_the_residuals_back_until_it_has_left_the_sums() {
+    /// The test at 2 ms, averaging 10 cycles, after 200 cycles of the rigid body.
+    fn after_200_cycles() -> (Vehicle, f64, KinematicParity) {
         let v = Vehicle::default();
         let dt = 0.002;
         let mut p = KinematicParity::new(&v, 50, 10, 1.0, dt);
         for k in 0..200 {
             p.observe(&reading(&v, k as f64 * dt));
         }
+        (v, dt, p)
+    }
+
+    #[test]
+    fn a_reading_at_its_range_limit_holds_the_residuals_back_until_it_has_left_the_sums() {
+        let (v, dt, mut p) = after_200_cycles();
         let mut y = reading(&v, 200.0 * dt);
         y[sensor::HUB + 1] = RANGE[sensor::HUB + 1];
         assert_eq!(p.observe(&y), None);
@@ -330,12 +336,7 @@ mod tests {
 
     #[test]
     fn a_non_finite_reading_is_held_back_and_leaves_the_sums_usable() {
-        let v = Vehicle::default();
-        let dt = 0.002;
-        let mut p = KinematicParity::new(&v, 50, 10, 1.0, dt);
-        for k in 0..200 {
-            p.observe(&reading(&v, k as f64 * dt));
-        }
+        let (v, dt, mut p) = after_200_cycles();
         let mut y = reading(&v, 200.0 * dt);
         y[sensor::BODY_ACCEL] = f64::NAN;
         assert_eq!(p.observe(&y), None);

@@ -124,7 +124,7 @@ pub enum TuneError {
     },
 }
 
-const OBJECTIVE: &str = "mean over the cases of: the mean of the eight Table I figures over passive's (RMS displacement and acceleration of seat, heave, pitch and roll); plus 10 × the relative excess of peak travel over 0.14 m and of dynamic tyre load over 1.05 × passive; plus 10 for a failsafe or an adapted parameter out of bounds; infinite when the run cannot be made";
+const OBJECTIVE: &str = "mean over the cases of: the mean of the eight Table I figures over passive's (RMS displacement and acceleration of seat, heave, pitch and roll); plus 10 × the relative excess of each of those eight over passive's, of peak travel over 0.14 m and of dynamic tyre load over 1.05 × passive; plus 10 for a failsafe or an adapted parameter out of bounds; infinite when the run cannot be made";
 
 fn space_of(law: LawName) -> Result<Space, TuneError> {
     Space::of(law).ok_or_else(|| TuneError::Usage(format!("{law} has no gains to tune")))

@@ -3,9 +3,11 @@
 //!
 //! Per case, comfort is the mean of the eight ratios to passive on the same case that the
 //! paper's Table I reduces: RMS displacement and RMS acceleration of the seat and of body
-//! heave, pitch and roll (1 is passive, lower is better). The constraints add a penalty: 10 per unit of the relative excess of
-//! suspension travel over 0.14 m and of dynamic tyre load over 1.05 × passive, and 10 for a
-//! run in which the controller entered failsafe or an adapted parameter left its bounds. A
+//! heave, pitch and roll (1 is passive, lower is better). The constraints add a penalty: 10 per
+//! unit of the relative excess of each of those eight ratios over 1 (no figure worse than
+//! passive's: a mean alone buys the seat's comfort with the body's), of suspension travel over
+//! 0.14 m and of dynamic tyre load over 1.05 × passive, and 10 for a run in which the
+//! controller entered failsafe or an adapted parameter left its bounds. A
 //! run that cannot be made (an LQR design that does not converge, a broken loop) or whose
 //! figures are not finite scores infinity. The objective is the mean over the cases.
 
@@ -22,6 +24,8 @@ use suspd::config::Measurements;
 pub const TRAVEL_LIMIT: f64 = 0.14;
 /// Dynamic tyre load allowed, as a multiple of passive's on the same case.
 pub const TYRE_LOAD_LIMIT: f64 = 1.05;
+/// Each Table I figure allowed, as a multiple of passive's on the same case.
+pub const FIGURE_LIMIT: f64 = 1.0;
 /// Penalty per unit of relative excess over a limit, and for a failsafe.
 const PENALTY: f64 = 10.0;
 
@@ -62,6 +66,9 @@ pub struct CaseScore {
     /// displacement and acceleration).
     #[serde(with = "super::finite")]
     pub comfort: f64,
+    /// The largest of those eight ratios.
+    #[serde(with = "super::finite")]
+    pub worst_figure: f64,
     /// Peak suspension travel, m.
     #[serde(with = "super::finite")]
     pub travel_peak: f64,
@@ -102,28 +109,50 @@ pub fn score_case(law: LawName, laws: &LawConfig, reference: &Reference) -> Case
         Err(e) => return failed(label, &e),
     };
     let (m, p) = (&outcome.metrics, &reference.passive);
-    let comfort = [
+    let figures = [
         (&m.seat, &p.seat),
         (&m.heave, &p.heave),
         (&m.pitch, &p.pitch),
         (&m.roll, &p.roll),
     ]
-    .iter()
     .map(|(ours, passive)| {
-        ratio(ours.rms_disp, passive.rms_disp) + ratio(ours.rms_acc, passive.rms_acc)
-    })
-    .sum::<f64>()
-        / 8.0;
-    let tyre = ratio(m.tyre_load_ratio, p.tyre_load_ratio);
-    let failsafe_entries = outcome.controller.failsafe_entries();
+        [
+            ratio(ours.rms_disp, passive.rms_disp),
+            ratio(ours.rms_acc, passive.rms_acc),
+        ]
+    });
     let within_bounds = outcome
         .controller
         .law()
         .adaptation_within_bounds()
         .unwrap_or(true);
+    scored(
+        label,
+        figures.as_flattened(),
+        m.travel_peak,
+        ratio(m.tyre_load_ratio, p.tyre_load_ratio),
+        outcome.controller.failsafe_entries(),
+        within_bounds,
+    )
+}
+
+/// A case's score from its eight Table I ratios to passive, its peak travel, its dynamic tyre
+/// load over passive's and whether it kept out of failsafe and its parameters in bounds.
+fn scored(
+    case: String,
+    figures: &[f64],
+    travel_peak: f64,
+    tyre_load_vs_passive: f64,
+    failsafe_entries: u64,
+    within_bounds: bool,
+) -> CaseScore {
+    let comfort = figures.iter().sum::<f64>() / figures.len() as f64;
+    let worst_figure = figures.iter().copied().fold(0.0, f64::max);
+    let figures_excess: f64 = figures.iter().map(|&f| excess(f, FIGURE_LIMIT)).sum();
     let mut score = comfort
-        + PENALTY * excess(m.travel_peak, TRAVEL_LIMIT)
-        + PENALTY * excess(tyre, TYRE_LOAD_LIMIT);
+        + PENALTY * figures_excess
+        + PENALTY * excess(travel_peak, TRAVEL_LIMIT)
+        + PENALTY * excess(tyre_load_vs_passive, TYRE_LOAD_LIMIT);
     if failsafe_entries > 0 || !within_bounds {
         score += PENALTY;
     }
@@ -131,10 +160,11 @@ pub fn score_case(law: LawName, laws: &LawConfig, reference: &Reference) -> Case
         score = f64::INFINITY;
     }
     CaseScore {
-        case: label,
+        case,
         comfort,
-        travel_peak: m.travel_peak,
-        tyre_load_vs_passive: tyre,
+        worst_figure,
+        travel_peak,
+        tyre_load_vs_passive,
         failsafe_entries,
         within_bounds,
         score,
@@ -146,6 +176,7 @@ fn failed(case: String, e: &RunError) -> CaseScore {
     CaseScore {
         case,
         comfort: f64::INFINITY,
+        worst_figure: f64::INFINITY,
         travel_peak: f64::INFINITY,
         tyre_load_vs_passive: f64::INFINITY,
         failsafe_entries: 0,
@@ -172,4 +203,49 @@ pub fn evaluate(law: LawName, laws: &LawConfig, references: &[Reference]) -> (f6
         },
         cases,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn score(figures: &[f64; 8], travel: f64, tyre: f64, failsafe: u64) -> f64 {
+        scored(String::new(), figures, travel, tyre, failsafe, true).score
+    }
+
+    #[test]
+    fn within_every_limit_the_score_is_the_mean_of_the_eight_ratios() {
+        let figures = [0.2, 0.4, 0.6, 0.8, 1.0, 0.9, 0.7, 0.5];
+        let case = scored(String::new(), &figures, 0.1, 1.0, 0, true);
+        assert!((case.score - 0.6375).abs() < 1e-12, "{}", case.score);
+        assert_eq!(case.worst_figure, 1.0);
+    }
+
+    #[test]
+    fn each_figure_worse_than_passive_costs_ten_per_unit_of_its_excess() {
+        let base = [0.5; 8];
+        let mut one = base;
+        one[7] = 1.1;
+        let mut two = one;
+        two[2] = 1.2;
+        let (b, o, t) = (
+            score(&base, 0.1, 1.0, 0),
+            score(&one, 0.1, 1.0, 0),
+            score(&two, 0.1, 1.0, 0),
+        );
+        // The mean moves by the figure's share; the penalty by ten times its excess.
+        assert!((o - b - (0.6 / 8.0 + 1.0)).abs() < 1e-9, "{o} {b}");
+        assert!((t - o - (0.7 / 8.0 + 2.0)).abs() < 1e-9, "{t} {o}");
+    }
+
+    #[test]
+    fn travel_tyre_load_and_failsafe_are_penalised_past_their_limits() {
+        let figures = [0.5; 8];
+        let base = score(&figures, 0.14, 1.05, 0);
+        assert!((base - 0.5).abs() < 1e-12);
+        assert!((score(&figures, 0.154, 1.05, 0) - base - 1.0).abs() < 1e-9);
+        assert!((score(&figures, 0.14, 1.155, 0) - base - 1.0).abs() < 1e-9);
+        assert!((score(&figures, 0.14, 1.05, 1) - base - 10.0).abs() < 1e-9);
+        assert_eq!(score(&[f64::NAN; 8], 0.1, 1.0, 0), f64::INFINITY);
+    }
 }

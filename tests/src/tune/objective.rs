@@ -66,9 +66,10 @@ pub struct CaseScore {
     /// displacement and acceleration).
     #[serde(with = "super::finite")]
     pub comfort: f64,
-    /// The largest of those eight ratios.
-    #[serde(with = "super::finite")]
-    pub worst_figure: f64,
+    /// The largest of those eight ratios (absent from records written before it was kept,
+    /// and when the run could not be made).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub worst_figure: Option<f64>,
     /// Peak suspension travel, m.
     #[serde(with = "super::finite")]
     pub travel_peak: f64,
@@ -162,7 +163,7 @@ fn scored(
     CaseScore {
         case,
         comfort,
-        worst_figure,
+        worst_figure: Some(worst_figure),
         travel_peak,
         tyre_load_vs_passive,
         failsafe_entries,
@@ -176,7 +177,7 @@ fn failed(case: String, e: &RunError) -> CaseScore {
     CaseScore {
         case,
         comfort: f64::INFINITY,
-        worst_figure: f64::INFINITY,
+        worst_figure: None,
         travel_peak: f64::INFINITY,
         tyre_load_vs_passive: f64::INFINITY,
         failsafe_entries: 0,
@@ -218,7 +219,7 @@ mod tests {
         let figures = [0.2, 0.4, 0.6, 0.8, 1.0, 0.9, 0.7, 0.5];
         let case = scored(String::new(), &figures, 0.1, 1.0, 0, true);
         assert!((case.score - 0.6375).abs() < 1e-12, "{}", case.score);
-        assert_eq!(case.worst_figure, 1.0);
+        assert_eq!(case.worst_figure, Some(1.0));
     }
 
     #[test]

@@ -13,7 +13,7 @@ mod relay;
 use relay::{Attacking, Down, Relay};
 #[path = "util/secoc_real_time.rs"]
 mod secoc_real_time;
-use secoc_real_time::secoc_within_1_percent_of_plain;
+use secoc_real_time::{secoc_within_1_percent_of_plain, Scale};
 
 fn bench(secoc: bool) -> Bench {
     let mut bench = Bench::new(RoadSpec::PaperBumps, 20.0, 1, Some(6.0)).unwrap();
@@ -486,5 +486,5 @@ fn hil_run_secoc_in_real_time_over_udp_is_within_1_percent_of_the_run_without_it
         measurements: "state".into(),
         ..udp_run("secoc-real-time", false, 6.0)
     };
-    secoc_within_1_percent_of_plain(&spec, "udp");
+    secoc_within_1_percent_of_plain(&spec, "udp", Scale::Figure);
 }

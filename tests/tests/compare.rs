@@ -217,10 +217,10 @@ fn the_same_gains_run_on_a_random_road() {
         let a = reduction(&table, "anfsmc-eq", output, "rms_acc");
         eprintln!("iso8608:C {output}: displacement {d:.1} %, acceleration {a:.1} %");
         // The gains put their weight on the seat; the body's accelerations stay near
-        // passive's or below (roll's 1.1 % above it: the gains were tuned on the plant
-        // whose actuator forces reached the car half a step early, where it was 0.1 %).
+        // passive's or below (roll's 0.7 % above it: the objective holds each figure to
+        // passive's on the training roads, and this road is not one of them).
         assert!(
-            a > -1.5,
+            a > -1.0,
             "anfsmc-eq makes {output} acceleration {a:.1} % worse than passive on a road it was not tuned on"
         );
         assert!(

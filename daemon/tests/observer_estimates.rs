@@ -319,6 +319,20 @@ fn no_sensor_is_flagged_in_two_minutes_of_a_training_road() {
     assert!(r.flags.is_empty(), "{:?}", r.flags);
 }
 
+/// When the faults below start, s.
+const FAULT_ONSET_S: f64 = 3.0;
+
+/// Whole cycles from the faults' onset to `t`, a sample's time: the plant's clock sums its
+/// steps, so a time on the cycle grid can sit a hair off it (3.1 s read as 3.1 + 4e-16).
+fn cycles_after_onset(t: f64) -> i64 {
+    ((t - FAULT_ONSET_S) / DT).round() as i64
+}
+
+/// Whole cycles in `seconds`.
+fn cycles(seconds: f64) -> i64 {
+    (seconds / DT).round() as i64
+}
+
 /// A fault `kind` on sensor `i` from t = 3 s: the first flag is that sensor's, within
 /// `within` seconds.
 fn first_flag_is_itself(i: usize, kind: &str, within: f64) {
@@ -330,8 +344,8 @@ fn first_flag_is_itself_with(observer_toml: &str, i: usize, kind: &str, within: 
     let name = sensor::NAMES[i];
     let r = run_configured(
         observer_toml,
-        &format!("{name}:{kind}@3"),
-        3.0 + within + 0.1,
+        &format!("{name}:{kind}@{FAULT_ONSET_S}"),
+        FAULT_ONSET_S + within + 0.1,
     );
     let first = r.flags.first().copied();
     eprintln!(
@@ -339,7 +353,7 @@ fn first_flag_is_itself_with(observer_toml: &str, i: usize, kind: &str, within: 
         r.flag_tests.first()
     );
     assert!(
-        first.is_some_and(|(t, s)| s == i && (3.0..=3.0 + within).contains(&t)),
+        first.is_some_and(|(t, s)| s == i && (0..=cycles(within)).contains(&cycles_after_onset(t))),
         "{name} {kind}: first flag {first:?}"
     );
 }
@@ -389,7 +403,11 @@ fn accelerometer_and_gyro_biases_break_the_kinematic_relations_as_themselves_wit
 fn without_the_parity_test_a_hub_bias_goes_unflagged_for_a_second() {
     // What the test adds: the filter alone takes a hub's bias up into its slow states.
     let r = run_configured("parity_persistence = 0", "hub_fl:bias@3", 4.0);
-    assert!(r.flags.iter().all(|(t, _)| *t < 3.0), "{:?}", r.flags);
+    assert!(
+        r.flags.iter().all(|(t, _)| cycles_after_onset(*t) < 0),
+        "{:?}",
+        r.flags
+    );
 }
 
 #[test]
@@ -423,19 +441,26 @@ fn measurement_how_soon_each_sensor_fault_is_flagged() {
                     LawName::AnfsmcEqFixed,
                     seed,
                     4.0,
-                    Some(&format!("{name}:{kind}@3")),
+                    Some(&format!("{name}:{kind}@{FAULT_ONSET_S}")),
                 );
-                let first_at = r.flags.iter().position(|(t, _)| *t >= 3.0);
-                let early = r.flags.iter().filter(|(t, _)| *t < 3.0).count();
+                let first_at = r
+                    .flags
+                    .iter()
+                    .position(|(t, _)| cycles_after_onset(*t) >= 0);
+                let early = r
+                    .flags
+                    .iter()
+                    .filter(|(t, _)| cycles_after_onset(*t) < 0)
+                    .count();
                 let verdict = match first_at.map(|k| (r.flags[k], r.flag_tests[k])) {
                     Some(((t, s), by)) => format!(
                         "{}{:4.0} ms{} ({by})",
-                        if s == i && t - 3.0 <= 0.1 {
+                        if s == i && cycles_after_onset(t) <= cycles(0.1) {
                             "ok "
                         } else {
                             "-- "
                         },
-                        1000.0 * (t - 3.0),
+                        1000.0 * DT * cycles_after_onset(t) as f64,
                         if s == i {
                             String::new()
                         } else {

@@ -1,9 +1,9 @@
 //! `hil run --secoc` in real time against the same run without SecOC, on any bus: the eight
-//! RMS figures within 1 %, of each figure or of passive's on the same road (`Scale`). A run with a failsafe entry or an actuator-watchdog trip met a
-//! host stall (a command withheld for 25 cycles, or none for 20 ms), not SecOC: such a pair
-//! is run again, at most twice (a third disturbed pair fails). A trip before the road's
-//! first bump is no disturbance: the car is at rest on a level road and the force it cuts is
-//! zero.
+//! RMS figures within 1 %, of each figure or of passive's on the same road (`Scale`). A run
+//! with a failsafe entry or an actuator-watchdog trip met a host stall (a command withheld
+//! for 25 cycles, or none for 20 ms), not SecOC: such a pair is run again, at most twice (a
+//! third disturbed pair fails). A trip before the road's first bump is no disturbance: the
+//! car is at rest on a level road and the force it cuts is zero.
 
 use hil::hil_run::{run, HilRun};
 use hil::report::Report;

@@ -169,6 +169,13 @@ fn a_bad_configuration_is_one_line_naming_the_key() {
         ),
         (
             ObserverConfig {
+                parity_sampling_over_usual: 0.5,
+                ..Default::default()
+            },
+            "observer.parity_sampling_over_usual = 0.5: must be a finite number, 1 or above",
+        ),
+        (
+            ObserverConfig {
                 position_high_pass: -0.2,
                 ..Default::default()
             },

@@ -89,6 +89,11 @@ pub struct ObserverConfig {
     /// How much of the estimated sampling error (accelerations that jump between samples)
     /// is added to the residuals' spreads: 1 the estimate, 0 none.
     pub parity_sampling_error: f64,
+    /// How many times its usual square a residual's sampling error must pass before it
+    /// widens the spread (at least 1): a bump's edge takes it far over, a hub reading half
+    /// as much again (a gain error) about twice over its own part, which must not hide the
+    /// fault behind itself.
+    pub parity_sampling_over_usual: f64,
 }
 
 impl Default for ObserverConfig {
@@ -128,6 +133,7 @@ impl Default for ObserverConfig {
             parity_mean_time: 2.0,
             parity_spread_time: 10.0,
             parity_sampling_error: 1.0,
+            parity_sampling_over_usual: 1.5,
         }
     }
 }
@@ -208,19 +214,30 @@ impl ObserverConfig {
                 return Err((key, v, "must be a finite number above zero"));
             }
         }
-        if !(self.parity_sampling_error.is_finite() && self.parity_sampling_error >= 0.0) {
-            return Err((
+        let at_least = [
+            (
+                "parity_sampling_over_usual",
+                self.parity_sampling_over_usual,
+                1.0,
+                "must be a finite number, 1 or above",
+            ),
+            (
                 "parity_sampling_error",
                 self.parity_sampling_error,
+                0.0,
                 "must be a finite number, zero or above",
-            ));
-        }
-        if !(self.position_high_pass.is_finite() && self.position_high_pass >= 0.0) {
-            return Err((
+            ),
+            (
                 "position_high_pass",
                 self.position_high_pass,
+                0.0,
                 "must be a finite number, zero or above",
-            ));
+            ),
+        ];
+        for (key, v, least, rule) in at_least {
+            if !(v.is_finite() && v >= least) {
+                return Err((key, v, rule));
+            }
         }
         for (key, v) in [
             ("parity_stretch_cycles", self.parity_stretch_cycles),

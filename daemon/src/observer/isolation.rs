@@ -55,6 +55,8 @@ pub struct IsolationSettings {
     pub spread_time: f64,
     /// m: the least spread of each residual (the ride heights' noise alone).
     pub spread_floor: [f64; NR],
+    /// How many times its usual square the sampling error must pass to widen the spread.
+    pub sampling_over_usual: f64,
 }
 
 /// The test's state.
@@ -151,10 +153,11 @@ impl ParityIsolation {
     /// One cycle's residuals and their sampling errors (what exceeds their usual level widens
     /// the spreads); the suspect named, if this cycle completes its run.
     pub fn observe(&mut self, r: &Residuals, sampling_error: &Residuals) -> Option<Suspect> {
-        // Only the sampling error beyond its usual level widens the spread: the rest is in
-        // the learnt variance already.
+        // Only the sampling error beyond its usual level (by the settings' factor) widens the
+        // spread: the rest is in the learnt variance already.
         let spread: [f64; NR] = std::array::from_fn(|j| {
-            let excess = sampling_error[j] * sampling_error[j] - self.usual_sampling[j];
+            let excess = sampling_error[j] * sampling_error[j]
+                - self.settings.sampling_over_usual * self.usual_sampling[j];
             self.spread(j).hypot(excess.max(0.0).sqrt())
         });
         let z: [f64; NR] = std::array::from_fn(|j| (r[j] - self.mean[j]) / spread[j]);
@@ -222,12 +225,17 @@ mod tests {
             mean_time: 2.0,
             spread_time: 10.0,
             spread_floor: [1e-4; NR],
+            sampling_over_usual: 1.0,
         }
     }
 
     fn isolation() -> ParityIsolation {
+        isolation_with(settings())
+    }
+
+    fn isolation_with(settings: IsolationSettings) -> ParityIsolation {
         let corners = [(1.2, 0.75), (1.2, -0.75), (-1.4, 0.75), (-1.4, -0.75)];
-        ParityIsolation::new(settings(), corners, (0.3, 0.25), 0.002)
+        ParityIsolation::new(settings, corners, (0.3, 0.25), 0.002)
     }
 
     /// Deterministic noise of unit spread, about.
@@ -301,6 +309,32 @@ mod tests {
         assert_eq!(spiking, None);
         let usual_level = (2010..2020).find_map(|k| p.observe(&off(k), &usual));
         assert_eq!(usual_level, Some(Suspect::Corner(2)));
+    }
+
+    #[test]
+    fn a_sampling_error_under_the_factor_over_its_usual_level_holds_no_suspect_back() {
+        // A sampling error a little over its usual level, as a hub reading more than it felt
+        // raises its own: 1.2 times here, 1.44 times its square.
+        let sigma = 3e-4;
+        let usual = [2.0 * sigma; NR];
+        let named = |factor: f64| {
+            let mut p = isolation_with(IsolationSettings {
+                sampling_over_usual: factor,
+                ..settings()
+            });
+            for k in 0..2000 {
+                let r = std::array::from_fn(|j| 0.001 + sigma * noise(k, j));
+                assert_eq!(p.observe(&r, &usual), None, "cycle {k}");
+            }
+            (2000..2010).find_map(|k| {
+                let r = std::array::from_fn(|j| {
+                    0.001 + sigma * noise(k, j) + if j == 2 { 9.0 * sigma } else { 0.0 }
+                });
+                p.observe(&r, &usual.map(|e| 1.2 * e))
+            })
+        };
+        assert_eq!(named(1.0), None);
+        assert_eq!(named(1.5), Some(Suspect::Corner(2)));
     }
 
     #[test]

@@ -75,6 +75,7 @@ fn parity_test(config: &ObserverConfig, vehicle: &Vehicle, dt: f64) -> ParityTes
         mean_time: config.parity_mean_time,
         spread_time: config.parity_spread_time,
         spread_floor: [floor; parity::NR],
+        sampling_over_usual: config.parity_sampling_over_usual,
     };
     ParityTest {
         parity: KinematicParity::new(

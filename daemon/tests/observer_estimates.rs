@@ -400,6 +400,15 @@ fn accelerometer_and_gyro_biases_break_the_kinematic_relations_as_themselves_wit
 }
 
 #[test]
+fn a_front_hub_reading_half_as_much_again_breaks_the_kinematic_relations_as_itself_in_100_ms() {
+    // 36 and 44 ms here. A rear hub's is named as its ride height on some roads, by the χ²
+    // test first: on this one the rear right's, after 16 ms.
+    for corner in 0..2 {
+        first_flag_is_itself(sensor::HUB + corner, "gain", 0.1);
+    }
+}
+
+#[test]
 fn without_the_parity_test_a_hub_bias_goes_unflagged_for_a_second() {
     // What the test adds: the filter alone takes a hub's bias up into its slow states.
     let r = run_configured("parity_persistence = 0", "hub_fl:bias@3", 4.0);
@@ -429,14 +438,23 @@ fn ideal_sensors_are_never_called_stuck_at_rest_or_on_the_road() {
 }
 
 #[test]
-#[ignore = "a measurement: prints how soon each sensor's faults are flagged, on three training seeds (cargo test --release -p suspd --test observer_estimates -- --ignored --nocapture measurement_how)"]
+#[ignore = "a measurement: prints how soon each sensor's faults are flagged, on the training seeds 1-3 or $FAULT_SEEDS (cargo test --release -p suspd --test observer_estimates -- --ignored --nocapture measurement_how)"]
 fn measurement_how_soon_each_sensor_fault_is_flagged() {
-    const SEEDS: [u64; 3] = [1, 2, 3];
+    // The training seeds 1-3 unless $FAULT_SEEDS names others (`101,102,103`).
+    let seeds: Vec<u64> = std::env::var("FAULT_SEEDS").map_or(vec![1, 2, 3], |list| {
+        list.split(',')
+            .map(|s| {
+                s.trim()
+                    .parse()
+                    .expect("FAULT_SEEDS: seeds separated by commas")
+            })
+            .collect()
+    });
     let (mut on_every_seed, mut runs_ok, mut faults) = (0, 0, 0);
     for (i, name) in sensor::NAMES.iter().enumerate() {
         for kind in ["stuck", "bias", "gain"] {
             let mut verdicts = Vec::new();
-            for seed in SEEDS {
+            for &seed in &seeds {
                 let r = run_on(
                     LawName::AnfsmcEqFixed,
                     seed,
@@ -480,8 +498,8 @@ fn measurement_how_soon_each_sensor_fault_is_flagged() {
         }
     }
     eprintln!(
-        "{on_every_seed} of {faults} flagged as themselves within 100 ms on seeds {SEEDS:?}; {runs_ok} of {} runs",
-        faults * SEEDS.len()
+        "{on_every_seed} of {faults} flagged as themselves within 100 ms on seeds {seeds:?}; {runs_ok} of {} runs",
+        faults * seeds.len()
     );
 }
 

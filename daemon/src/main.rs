@@ -56,7 +56,7 @@ struct Cli {
     /// counted in the statistics, never waited for.
     #[arg(long, value_name = "FILE")]
     estimate_log: Option<PathBuf>,
-    /// SCHED_FIFO priority (1..=99) of the receive and control threads (overrides
+    /// SCHED_FIFO priority (1..=99) of the control thread, the receive thread one above (overrides
     /// realtime.priority; 0 leaves the default scheduler). Needs CAP_SYS_NICE or an rtprio
     /// limit; refused, it is a warning and the daemon runs on.
     #[arg(long, value_name = "N", conflicts_with = "no_rt")]

@@ -11,8 +11,8 @@ use serde::{Deserialize, Serialize};
 /// before the controller's cycle that wants it, and a stall that holds both back lets the
 /// car catch up first.
 pub const EMULATOR_PRIORITY: u8 = 80;
-/// suspd's receive and control threads (the echo peer in its place, cyclictest beside it):
-/// below the car, above all ordinary work.
+/// suspd's control thread, its receive thread one above (the echo peer in its place,
+/// cyclictest beside it): below the car, above all ordinary work.
 pub const SUSPD_PRIORITY: u8 = 70;
 
 /// What a bench run asks of the scheduler.
@@ -53,7 +53,7 @@ impl RealtimePlan {
                 lock_memory: true,
                 cpu,
                 note: format!(
-                    "real time: SCHED_FIFO {EMULATOR_PRIORITY} for the emulator's cycle thread, {SUSPD_PRIORITY} for suspd's receive and control threads, memory locked, both on CPU {} (--no-rt turns it off)",
+                    "real time: SCHED_FIFO {EMULATOR_PRIORITY} for the emulator's cycle thread, {SUSPD_PRIORITY} for suspd's control thread (its receive thread one above), memory locked, both on CPU {} (--no-rt turns it off)",
                     cpu.map_or_else(|| "any".to_string(), |c| c.to_string())
                 ),
             },

@@ -867,12 +867,13 @@ fn the_receive_and_control_threads_run_at_the_configured_fifo_priority() {
     if log.contains("SCHED_FIFO priority 10 not set") {
         // Not permitted here (no CAP_SYS_NICE): both threads say so and run on.
         assert!(
-            log.contains("receive thread: SCHED_FIFO priority 10 not set"),
+            log.contains("receive thread: SCHED_FIFO priority 11 not set"),
             "{log}"
         );
     } else {
         assert_eq!(policy("suspd"), (SCHED_FIFO, 10), "control thread");
-        assert_eq!(policy("suspd-rx"), (SCHED_FIFO, 10), "receive thread");
+        // One above, so a set that has arrived is queued before the cycle looks.
+        assert_eq!(policy("suspd-rx"), (SCHED_FIFO, 11), "receive thread");
     }
     assert_eq!(policy("suspd-telemetry").0, 0, "telemetry stays ordinary");
 }
@@ -898,17 +899,29 @@ fn under_a_cpu_hog_at_real_time_priority_the_demo_has_at_most_one_failsafe_and_f
     std::fs::create_dir_all(&spec.out).unwrap();
     let report = {
         let _hog = hil::load::CpuHog::start(hil::load::Load::Cpu, &spec.out).unwrap();
-        serde_json::to_value(run(&spec, choose_bus(Some("udp")).unwrap(), |_| {}).unwrap()).unwrap()
+        let probe = hil::host_stalls::StallProbe::start(&spec.realtime).unwrap();
+        let report = run(&spec, choose_bus(Some("udp")).unwrap(), |_| {});
+        let stalls = probe.stop();
+        eprintln!(
+            "host stalls over 1 ms beside the run: {} ({:.1} ms in all, longest {:.1} ms)",
+            stalls.stalls.len(),
+            stalls.stalled_ns() as f64 * 1e-6,
+            stalls.longest_ns() as f64 * 1e-6
+        );
+        serde_json::to_value(report.unwrap()).unwrap()
     };
     let reference = in_process(None, Measurements::Sensor);
     // With every hot thread at SCHED_FIFO and car and controller on one CPU, the hog
     // (default scheduler) cannot delay the loop: without real time the same run logs 23-65
-    // failsafe entries and 255-576 cycles without a fresh set, with it 0 and at most 39.
+    // failsafe entries and 255-576 cycles without a fresh set, with it 0 and 0-2 (26-132
+    // while suspd's receive thread shared the control thread's priority: after a stall the
+    // control thread, woken first, ran before the set was queued).
     // What is left is this VM's host holding the whole VM back: stretches of a few ms make
-    // late sets and skipped cycles, stalls over 20 ms trip the car's actuator watchdog (both
-    // processes stand still, so suspd sees no gap), and one stall episode can trip it
-    // several times within a second (nine trips 100 ms apart were seen). The bounds: one
-    // failsafe entry, late sets on at most 1 % of the cycles, two episodes of watchdog trips.
+    // skipped cycles (the probe beside the run shows them), stalls over 20 ms trip the car's
+    // actuator watchdog (both processes stand still, so suspd sees no gap), and one stall
+    // episode can trip it several times within a second (nine trips 100 ms apart were
+    // seen). The bounds: one failsafe entry, late sets on at most 0.5 % of the cycles, two
+    // episodes of watchdog trips.
     // The figures: a run with no failsafe, trip or skipped cycle is the in-process run to
     // 1 % in acceleration and 2 % in displacement; one with skipped cycles but neither
     // failsafe nor trip to 3 % (ten skipped cycles moved pitch 1.1 %); a trip zeroes the
@@ -929,7 +942,7 @@ fn under_a_cpu_hog_at_real_time_priority_the_demo_has_at_most_one_failsafe_and_f
     let episodes = stall_episodes(&trips);
     assert!(failsafe <= 1, "{failsafe} failsafe entries under load");
     assert!(
-        late * 100 <= cycles,
+        late * 200 <= cycles,
         "{late} of {cycles} cycles without a fresh set under load"
     );
     assert!(

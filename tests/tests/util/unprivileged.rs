@@ -161,7 +161,8 @@ pub fn with_the_units_capabilities_fifo_and_without_sys_nice_a_warning(bus: &str
             .unwrap_or_else(|| panic!("no thread {name}: {threads:?}"))
     };
     assert_eq!(policy(&run.threads, "suspd"), (SCHED_FIFO, 70));
-    assert_eq!(policy(&run.threads, "suspd-rx"), (SCHED_FIFO, 70));
+    // One above the control thread, so a set that has arrived is queued before a cycle looks.
+    assert_eq!(policy(&run.threads, "suspd-rx"), (SCHED_FIFO, 71));
     assert!(!run.log.contains("not set"), "{}", run.log);
     assert_eq!(run.stats["realtime"]["fifo_priority"], 70);
     assert!(run.stats["cycles"].as_u64().unwrap() > 10, "{}", run.stats);
@@ -172,6 +173,12 @@ pub fn with_the_units_capabilities_fifo_and_without_sys_nice_a_warning(bus: &str
     assert!(
         run.log.contains("SCHED_FIFO priority 70 not set"),
         "no warning: {}",
+        run.log
+    );
+    assert!(
+        run.log
+            .contains("receive thread: SCHED_FIFO priority 71 not set"),
+        "no warning from the receive thread: {}",
         run.log
     );
     assert_eq!(policy(&run.threads, "suspd").0, 0, "default scheduler");

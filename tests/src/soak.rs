@@ -185,8 +185,22 @@ pub struct SoakReport {
     pub suspd_rss_growth_kb: i64,
     /// The same for the emulator.
     pub emulator_rss_growth_kb: i64,
-    /// Checks that failed, each a sentence; empty when the soak passed.
+    /// Checks of suspd and the emulator that failed, each a sentence.
     pub failures: Vec<String>,
+    /// Why the host stalled too much of the run for its timing to say anything of suspd;
+    /// the soak passed only when this is `None` and `failures` is empty.
+    pub host_too_busy: Option<String>,
+}
+
+impl SoakReport {
+    /// Every reason the soak did not pass: [`Self::failures`] and [`Self::host_too_busy`].
+    pub fn verdicts(&self) -> Vec<String> {
+        self.failures
+            .iter()
+            .cloned()
+            .chain(self.host_too_busy.clone())
+            .collect()
+    }
 }
 
 /// A long streak of overruns and whether the host explains it.
@@ -417,14 +431,14 @@ fn judge(
         ));
     }
     let host_stalled_share = stalls.record.stalled_ns() as f64 * 1e-9 / spec.duration_s;
-    if host_stalled_share > HOST_STALL_LIMIT {
-        failures.push(format!(
+    let host_too_busy = (host_stalled_share > HOST_STALL_LIMIT).then(|| {
+        format!(
             "the host stalled {:.2} % of the run (longest {:.1} ms; limit {:.0} %): the timing says nothing of suspd",
             host_stalled_share * 100.0,
             stalls.record.longest_ns() as f64 * 1e-6,
             HOST_STALL_LIMIT * 100.0
-        ));
-    }
+        )
+    });
     SoakReport {
         seed: spec.seed,
         plan,
@@ -442,6 +456,7 @@ fn judge(
         suspd_rss_growth_kb,
         emulator_rss_growth_kb,
         failures,
+        host_too_busy,
     }
 }
 

@@ -977,12 +977,30 @@ fn under_a_cpu_hog_at_real_time_priority_the_demo_has_at_most_one_failsafe_and_f
 fn a_60_s_soak_over_udp_counts_every_injected_fault_with_no_panic_memory_growth_or_run_of_overruns()
 {
     let _serial = serial();
+    // The host's stalls come and go on a shared machine (0.3-0.7 % of a run standalone, 4.5-13 %
+    // at times, with steal time to match): a soak that finds the host past its limit has
+    // said nothing of suspd's timing, so it runs again, at most twice more. Every soak must
+    // pass every other check, and one of the three must find the host within its limit.
+    let mut busy = Vec::new();
+    for attempt in 1..=3 {
+        let soak = soak_of_60_s(&out_dir(&format!("soak-{attempt}")));
+        assert!(soak.failures.is_empty(), "{:#?}", soak.failures);
+        match soak.host_too_busy {
+            Some(why) => busy.push(why),
+            None => break,
+        }
+    }
+    assert!(busy.len() < 3, "in all three soaks: {busy:#?}");
+}
+
+/// A 60 s soak over UDP with its figures printed, checked for the parts every soak has.
+fn soak_of_60_s(out: &Path) -> hil::soak::SoakReport {
     let spec = hil::soak::SoakSpec {
         duration_s: 60.0,
         seed: 1,
         controller: "anfsmc-eq".into(),
         bus: Some("udp".into()),
-        out: out_dir("soak"),
+        out: out.to_path_buf(),
         bin_dir: sibling_binaries().unwrap(),
         realtime: RealtimePlan::where_permitted(),
     };
@@ -1017,7 +1035,7 @@ fn a_60_s_soak_over_udp_counts_every_injected_fault_with_no_panic_memory_growth_
     );
     assert!(soak.plan.faults.len() >= 10, "{:?}", soak.plan.faults);
     assert!(soak.rss.len() >= 55, "{} RSS samples", soak.rss.len());
-    assert!(soak.failures.is_empty(), "{:#?}", soak.failures);
+    soak
 }
 
 /// When the car's actuator watchdog tripped, seconds into the road.

@@ -968,8 +968,9 @@ fn soak(args: &SoakArgs) -> Result<()> {
         args.out.join("soak.json").display(),
         args.out.join("rss.svg").display()
     );
-    if !soak.failures.is_empty() {
-        anyhow::bail!("the soak failed: {}", soak.failures.join("; "));
+    let verdicts = soak.verdicts();
+    if !verdicts.is_empty() {
+        anyhow::bail!("the soak failed: {}", verdicts.join("; "));
     }
     Ok(())
 }

@@ -301,14 +301,15 @@ fn sets_5_ms_late_every_50_ms_keep_suspd_in_control_within_5_percent_with_5_cycl
 fn bursty_run_stays_in_control(name: &str, fault: &str, suspd_config: Option<PathBuf>) {
     let _serial = serial();
     let reference = in_process(Some(6.0), Measurements::Sensor);
-    let run_spec = HilRun {
-        inject: vec![fault.into()],
-        suspd_config,
-        ..spec(name, false, Some(6.0))
-    };
-    let report =
+    let report = on_a_quiet_host(fault, || {
+        let run_spec = HilRun {
+            inject: vec![fault.into()],
+            suspd_config: suspd_config.clone(),
+            ..spec(name, false, Some(6.0))
+        };
         serde_json::to_value(run(&run_spec, choose_bus(Some("udp")).unwrap(), |_| {}).unwrap())
-            .unwrap();
+            .unwrap()
+    });
     let failsafe = report["faults"]["failsafe_entries"].as_u64().unwrap();
     let worst = against_in_process(&report["metrics"], &reference)
         .iter()
@@ -324,6 +325,34 @@ fn bursty_run_stays_in_control(name: &str, fault: &str, suspd_config: Option<Pat
         "{fault}: {:.1} % off the in-process run",
         100.0 * worst
     );
+}
+
+/// A real-time run on a host quiet enough for its timing to say something of suspd. The
+/// host's stalls are measured beside it as the soak measures them; a run in which the host
+/// stalled past the soak's limit (2 %) runs again, at most twice more, and one of the three
+/// must find the host within it. CI saw two bursty runs in a row with 385 and 388 overruns
+/// in 3,000 cycles while stalls of 7-13 % came and went; both run here with 0-4.
+fn on_a_quiet_host<T>(what: &str, mut attempt: impl FnMut() -> T) -> T {
+    let plan = RealtimePlan::where_permitted();
+    let mut busy = Vec::new();
+    for n in 1..=3 {
+        let probe = hil::host_stalls::StallProbe::start(&plan).unwrap();
+        let started = Instant::now();
+        let result = attempt();
+        let stalls = probe.stop();
+        let share = stalls.stalled_ns() as f64 * 1e-9 / started.elapsed().as_secs_f64();
+        eprintln!(
+            "{what}, run {n}: the host stalled {:.2} % of it ({} stalls over 1 ms, longest {:.1} ms)",
+            100.0 * share,
+            stalls.stalls.len(),
+            stalls.longest_ns() as f64 * 1e-6
+        );
+        if share <= hil::soak::HOST_STALL_LIMIT {
+            return result;
+        }
+        busy.push(format!("{:.2} %", 100.0 * share));
+    }
+    panic!("{what}: the host stalled past its limit in all three runs: {busy:?}");
 }
 
 /// The estimate log's rows from `first_step` on: (step, status).
@@ -896,20 +925,12 @@ fn under_a_cpu_hog_at_real_time_priority_the_demo_has_at_most_one_failsafe_and_f
         "this test needs SCHED_FIFO (root or CAP_SYS_NICE): {}",
         spec.realtime.note
     );
-    std::fs::create_dir_all(&spec.out).unwrap();
-    let report = {
+    let report = on_a_quiet_host("the demo under a CPU hog", || {
+        let spec = self::spec("run-under-load", false, None);
+        std::fs::create_dir_all(&spec.out).unwrap();
         let _hog = hil::load::CpuHog::start(hil::load::Load::Cpu, &spec.out).unwrap();
-        let probe = hil::host_stalls::StallProbe::start(&spec.realtime).unwrap();
-        let report = run(&spec, choose_bus(Some("udp")).unwrap(), |_| {});
-        let stalls = probe.stop();
-        eprintln!(
-            "host stalls over 1 ms beside the run: {} ({:.1} ms in all, longest {:.1} ms)",
-            stalls.stalls.len(),
-            stalls.stalled_ns() as f64 * 1e-6,
-            stalls.longest_ns() as f64 * 1e-6
-        );
-        serde_json::to_value(report.unwrap()).unwrap()
-    };
+        serde_json::to_value(run(&spec, choose_bus(Some("udp")).unwrap(), |_| {}).unwrap()).unwrap()
+    });
     let reference = in_process(None, Measurements::Sensor);
     // With every hot thread at SCHED_FIFO and car and controller on one CPU, the hog
     // (default scheduler) cannot delay the loop: without real time the same run logs 23-65

@@ -169,6 +169,13 @@ fn a_bad_configuration_is_one_line_naming_the_key() {
         ),
         (
             ObserverConfig {
+                seat_accel_spread_time: -1.0,
+                ..Default::default()
+            },
+            "observer.seat_accel_spread_time = -1: must be a finite number, zero or above",
+        ),
+        (
+            ObserverConfig {
                 parity_sampling_over_usual: 0.5,
                 ..Default::default()
             },

@@ -400,6 +400,30 @@ fn accelerometer_and_gyro_biases_break_the_kinematic_relations_as_themselves_wit
 }
 
 #[test]
+fn a_seat_accelerometer_bias_of_ten_sigma_is_flagged_as_itself_within_100_ms() {
+    // 18 ms by its χ² test, on its innovations' learnt spread (0.025-0.033 m/s² RMS on
+    // every road; the model's σ, 5.6 m/s², is the seat's allowance for unmodelled force).
+    first_flag_is_itself(sensor::SEAT_ACCEL, "bias", 0.1);
+}
+
+#[test]
+fn on_the_model_s_sigma_a_seat_accelerometer_bias_waits_for_the_parity_test() {
+    // What the learnt spread adds: on the model's σ the χ² test cannot see the bias, and
+    // the kinematic parity test names it after 152 ms.
+    let r = run_configured(
+        "seat_accel_spread_time = 0",
+        &format!("seat_accel:bias@{FAULT_ONSET_S}"),
+        FAULT_ONSET_S + 0.3,
+    );
+    let first = r.flags.first().copied();
+    assert!(
+        first.is_some_and(|(t, s)| s == sensor::SEAT_ACCEL && cycles_after_onset(t) > cycles(0.1)),
+        "first flag {first:?} by {:?}",
+        r.flag_tests.first()
+    );
+}
+
+#[test]
 fn a_front_hub_reading_half_as_much_again_breaks_the_kinematic_relations_as_itself_in_100_ms() {
     // 36 and 44 ms here. A rear hub's is named as its ride height on some roads, by the χ²
     // test first: on this one the rear right's, after 16 ms.

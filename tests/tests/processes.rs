@@ -450,9 +450,9 @@ fn sensor_faults_injected_in_a_real_time_run_over_udp_are_flagged_within_100_ms(
     let _serial = serial();
     // Faults the observer isolates within 100 ms on a rough road (see the README's sweep):
     // a sensor of each kind stuck, a 50 % gain ride height, 10 σ bias steps on a ride
-    // height and the seat deflection, from t = 3 s of iso8608:C. On the default car no
-    // sensor can be left out, so the flag means failsafe: the estimate log's first
-    // unobservable row.
+    // height, the seat deflection and the seat accelerometer, from t = 3 s of iso8608:C.
+    // On the default car no sensor can be left out, so the flag means failsafe: the
+    // estimate log's first unobservable row.
     for (name, fault) in [
         ("stuck", "ride_fr:stuck@3"),
         ("hub-stuck", "hub_rl:stuck@3"),
@@ -463,6 +463,7 @@ fn sensor_faults_injected_in_a_real_time_run_over_udp_are_flagged_within_100_ms(
         ("gain", "ride_fr:gain@3"),
         ("ride-bias", "ride_rl:bias@3"),
         ("bias", "seat_deflection:bias@3"),
+        ("seat-accel-bias", "seat_accel:bias@3"),
     ] {
         let run_spec = HilRun {
             road: "iso8608:C".into(),

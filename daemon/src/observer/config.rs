@@ -94,6 +94,10 @@ pub struct ObserverConfig {
     /// as much again (a gain error) about twice over its own part, which must not hide the
     /// fault behind itself.
     pub parity_sampling_over_usual: f64,
+    /// s: the seat accelerometer's χ² test normalises its innovations by their own spread,
+    /// learnt with this time constant (0: by the model's σ, which the seat's allowance for
+    /// unmodelled force makes some two hundred times its innovations' RMS).
+    pub seat_accel_spread_time: f64,
 }
 
 impl Default for ObserverConfig {
@@ -134,6 +138,7 @@ impl Default for ObserverConfig {
             parity_spread_time: 10.0,
             parity_sampling_error: 1.0,
             parity_sampling_over_usual: 1.5,
+            seat_accel_spread_time: 10.0,
         }
     }
 }
@@ -230,6 +235,12 @@ impl ObserverConfig {
             (
                 "position_high_pass",
                 self.position_high_pass,
+                0.0,
+                "must be a finite number, zero or above",
+            ),
+            (
+                "seat_accel_spread_time",
+                self.seat_accel_spread_time,
                 0.0,
                 "must be a finite number, zero or above",
             ),

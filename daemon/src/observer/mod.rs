@@ -16,6 +16,7 @@ pub mod frozen;
 pub mod gains;
 pub mod innovation;
 pub mod isolation;
+pub mod learnt_spread;
 pub mod model;
 pub mod parity;
 pub mod rate_positions;
@@ -30,6 +31,7 @@ use frozen::FrozenReadings;
 use gains::{Gain, GainError, GainSet};
 use innovation::{Change, InnovationMonitor};
 use isolation::{IsolationSettings, ParityIsolation, Suspect};
+use learnt_spread::LearntSpread;
 use model::{sensor, DiscreteModel, NX, NY};
 use parity::KinematicParity;
 use rate_positions::RatePositions;
@@ -204,6 +206,8 @@ pub struct Observer {
     predicted_cycles: u64,
     fallback_speed: f64,
     parity_threshold: f64,
+    /// The seat accelerometer's learnt innovation spread, when its test uses one.
+    seat_accel_spread: Option<LearntSpread>,
 }
 
 impl Observer {
@@ -245,6 +249,11 @@ impl Observer {
                 .then(|| parity_test(config, vehicle, dt)),
             parity_flag: None,
             parity_pending: None,
+            seat_accel_spread: (config.seat_accel_spread_time > 0.0).then(|| {
+                let own = config.seat_accel_noise.powi(2)
+                    + model::RESOLUTION[sensor::SEAT_ACCEL].powi(2) / 12.0;
+                LearntSpread::new(config.seat_accel_spread_time, dt, own)
+            }),
             cycle: 0,
             parity_cycle: None,
             rate_positions: RatePositions::new(vehicle, config.position_high_pass, dt),
@@ -299,6 +308,9 @@ impl Observer {
         self.parity_flag = None;
         self.parity_pending = None;
         self.parity_cycle = None;
+        if let Some(spread) = self.seat_accel_spread.as_mut() {
+            spread.reset();
+        }
         self.rate_positions.reset();
     }
 
@@ -414,10 +426,17 @@ impl Observer {
         let frozen = self
             .frozen
             .observe(y, &std::array::from_fn(|i| predicted[i]), &unflagged);
-        let variance = match self.gain() {
+        let mut variance = match self.gain() {
             Some(g) => g.innovation_variance,
             None => design.gains.all.innovation_variance,
         };
+        if let Some(spread) = self.seat_accel_spread.as_mut() {
+            let i = sensor::SEAT_ACCEL;
+            variance[i] = spread.variance();
+            if unflagged[i] && self.monitor.sums()[i] <= self.monitor.threshold_of(i) {
+                spread.observe(nu[i]);
+            }
+        }
         let z2: [f64; NY] = std::array::from_fn(|i| nu[i] * nu[i] / variance[i]);
         // Near the bump stops the linear model is not the car: no test there.
         let near_stops = y[model::sensor::RIDE..model::sensor::RIDE + 4]

@@ -17,6 +17,8 @@ pub const PROBE_PERIOD_NS: u64 = 1_000_000;
 pub const STALL_THRESHOLD_NS: u64 = 1_000_000;
 /// Above the emulator's cycle thread, the highest of the run.
 pub const PROBE_PRIORITY: u8 = EMULATOR_PRIORITY + 10;
+/// Share of a run the host may stall before the run's timing says nothing about suspd.
+pub const HOST_STALL_LIMIT: f64 = 0.02;
 
 /// A wake-up that came late.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -64,6 +66,25 @@ impl StallRecord {
     /// The longest stall, ns.
     pub fn longest_ns(&self) -> u64 {
         self.stalls.iter().map(Stall::late_ns).max().unwrap_or(0)
+    }
+
+    /// Time lost to stalls, share of a run of `seconds`.
+    pub fn stalled_share(&self, seconds: f64) -> f64 {
+        self.stalled_ns() as f64 * 1e-9 / seconds
+    }
+
+    /// Why a run of `seconds` says nothing of suspd's timing, when the host stalled past
+    /// [`HOST_STALL_LIMIT`] of it.
+    pub fn too_busy(&self, seconds: f64) -> Option<String> {
+        let share = self.stalled_share(seconds);
+        (share > HOST_STALL_LIMIT).then(|| {
+            format!(
+                "the host stalled {:.2} % of the run (longest {:.1} ms; limit {:.0} %): the timing says nothing of suspd",
+                share * 100.0,
+                self.longest_ns() as f64 * 1e-6,
+                HOST_STALL_LIMIT * 100.0
+            )
+        })
     }
 }
 

@@ -220,8 +220,6 @@ pub const RSS_GROWTH_LIMIT_KB: i64 = 1024;
 /// Overruns in a row allowed outside the host's stalls (the schedule injects no stalls of
 /// suspd).
 pub const OVERRUN_STREAK_LIMIT: u64 = 2;
-/// Share of the run the host may stall before a soak says nothing about suspd's timing.
-pub const HOST_STALL_LIMIT: f64 = 0.02;
 /// suspd's period at its default rate, ns: a stall in the period before a late cycle
 /// delays it too.
 const PERIOD_NS: u64 = 2_000_000;
@@ -430,15 +428,8 @@ fn judge(
             faults.long_overrun_streaks_not_kept
         ));
     }
-    let host_stalled_share = stalls.record.stalled_ns() as f64 * 1e-9 / spec.duration_s;
-    let host_too_busy = (host_stalled_share > HOST_STALL_LIMIT).then(|| {
-        format!(
-            "the host stalled {:.2} % of the run (longest {:.1} ms; limit {:.0} %): the timing says nothing of suspd",
-            host_stalled_share * 100.0,
-            stalls.record.longest_ns() as f64 * 1e-6,
-            HOST_STALL_LIMIT * 100.0
-        )
-    });
+    let host_stalled_share = stalls.record.stalled_share(spec.duration_s);
+    let host_too_busy = stalls.record.too_busy(spec.duration_s);
     SoakReport {
         seed: spec.seed,
         plan,

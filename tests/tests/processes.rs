@@ -328,31 +328,39 @@ fn bursty_run_stays_in_control(name: &str, fault: &str, suspd_config: Option<Pat
 }
 
 /// A real-time run on a host quiet enough for its timing to say something of suspd. The
-/// host's stalls are measured beside it as the soak measures them; a run in which the host
-/// stalled past the soak's limit (2 %) runs again, at most twice more, and one of the three
-/// must find the host within it. CI saw two bursty runs in a row with 385 and 388 overruns
-/// in 3,000 cycles while stalls of 7-13 % came and went; both run here with 0-4.
+/// host's stalls are measured beside it as the soak measures them ([`until_the_host_is_quiet`]).
+/// CI saw two bursty runs in a row with 385 and 388 overruns in 3,000 cycles while stalls of
+/// 7-13 % came and went; both run here with 0-4.
 fn on_a_quiet_host<T>(what: &str, mut attempt: impl FnMut() -> T) -> T {
     let plan = RealtimePlan::where_permitted();
-    let mut busy = Vec::new();
-    for n in 1..=3 {
+    until_the_host_is_quiet(what, || {
         let probe = hil::host_stalls::StallProbe::start(&plan).unwrap();
         let started = Instant::now();
         let result = attempt();
         let stalls = probe.stop();
-        let share = stalls.stalled_ns() as f64 * 1e-9 / started.elapsed().as_secs_f64();
+        let seconds = started.elapsed().as_secs_f64();
         eprintln!(
-            "{what}, run {n}: the host stalled {:.2} % of it ({} stalls over 1 ms, longest {:.1} ms)",
-            100.0 * share,
+            "{what}: the host stalled {:.2} % of it ({} stalls over 1 ms, longest {:.1} ms)",
+            100.0 * stalls.stalled_share(seconds),
             stalls.stalls.len(),
             stalls.longest_ns() as f64 * 1e-6
         );
-        if share <= hil::soak::HOST_STALL_LIMIT {
-            return result;
+        (result, stalls.too_busy(seconds))
+    })
+}
+
+/// A run whose host stalled past [`hil::host_stalls::HOST_STALL_LIMIT`] (`attempt` says why,
+/// or `None`) has said nothing of suspd's timing: it runs again, at most twice more, and one
+/// of the three must find the host within the limit.
+fn until_the_host_is_quiet<T>(what: &str, mut attempt: impl FnMut() -> (T, Option<String>)) -> T {
+    let mut busy = Vec::new();
+    for _ in 0..3 {
+        match attempt() {
+            (result, None) => return result,
+            (_, Some(why)) => busy.push(why),
         }
-        busy.push(format!("{:.2} %", 100.0 * share));
     }
-    panic!("{what}: the host stalled past its limit in all three runs: {busy:?}");
+    panic!("{what}, in all three runs: {busy:#?}");
 }
 
 /// The estimate log's rows from `first_step` on: (step, status).
@@ -999,20 +1007,17 @@ fn under_a_cpu_hog_at_real_time_priority_the_demo_has_at_most_one_failsafe_and_f
 fn a_60_s_soak_over_udp_counts_every_injected_fault_with_no_panic_memory_growth_or_run_of_overruns()
 {
     let _serial = serial();
-    // The host's stalls come and go on a shared machine (0.3-0.7 % of a run standalone, 4.5-13 %
-    // at times, with steal time to match): a soak that finds the host past its limit has
-    // said nothing of suspd's timing, so it runs again, at most twice more. Every soak must
-    // pass every other check, and one of the three must find the host within its limit.
-    let mut busy = Vec::new();
-    for attempt in 1..=3 {
+    // The host's stalls come and go on a shared machine (0.3-0.7 % of a run standalone,
+    // 4.5-13 % at times, with steal time to match). Every soak must pass suspd's checks;
+    // one whose host stalled past the limit runs again.
+    let mut attempt = 0;
+    until_the_host_is_quiet("the 60 s soak", || {
+        attempt += 1;
         let soak = soak_of_60_s(&out_dir(&format!("soak-{attempt}")));
         assert!(soak.failures.is_empty(), "{:#?}", soak.failures);
-        match soak.host_too_busy {
-            Some(why) => busy.push(why),
-            None => break,
-        }
-    }
-    assert!(busy.len() < 3, "in all three soaks: {busy:#?}");
+        let busy = soak.host_too_busy.clone();
+        (soak, busy)
+    });
 }
 
 /// A 60 s soak over UDP with its figures printed, checked for the parts every soak has.

@@ -343,23 +343,12 @@ pub fn run(
     config: &RunConfig,
     stop: Arc<AtomicBool>,
 ) -> Result<RunSummary, RunError> {
-    if let Some(cpu) = config.cpu {
-        if let Err(e) = canbus::rt::pin_to_cpu(cpu) {
-            eprintln!("plant-emulator: warning: CPU affinity {cpu} not set ({e})");
-        }
-    }
-    let fifo_priority = config.fifo_priority.and_then(|p| match canbus::rt::set_fifo_priority(p) {
-        Ok(()) => Some(p),
-        Err(e) => {
-            eprintln!("plant-emulator: warning: SCHED_FIFO priority {p} not set ({e}); running at the default scheduler");
-            None
-        }
-    });
-    let mut bus = canbus::open(&config.bus)?;
     let iface = match &config.bus {
         BusSpec::SocketCan(name) => name.clone(),
         BusSpec::Udp(_) => "udp0".to_string(),
     };
+    // The files' writer threads first: they inherit the scheduling of this thread, and must
+    // not take the cycle's CPU at its priority.
     let (mut log, mut csv) = match &config.out {
         Some(dir) => {
             std::fs::create_dir_all(dir).map_err(write_error(dir))?;
@@ -374,6 +363,19 @@ pub fn run(
         }
         None => (CanLog { out: None, iface }, None),
     };
+    if let Some(cpu) = config.cpu {
+        if let Err(e) = canbus::rt::pin_to_cpu(cpu) {
+            eprintln!("plant-emulator: warning: CPU affinity {cpu} not set ({e})");
+        }
+    }
+    let fifo_priority = config.fifo_priority.and_then(|p| match canbus::rt::set_fifo_priority(p) {
+        Ok(()) => Some(p),
+        Err(e) => {
+            eprintln!("plant-emulator: warning: SCHED_FIFO priority {p} not set ({e}); running at the default scheduler");
+            None
+        }
+    });
+    let mut bus = canbus::open(&config.bus)?;
     let period = Duration::from_secs_f64(1.0 / config.control_rate_hz);
     let armed = match config.arm_timeout {
         Some(seconds) if !config.lockstep => Some(arm_before_the_road(
@@ -417,9 +419,8 @@ pub fn run(
             frames.push(node.status_frame(false));
             frames.push(node.vehicle_speed_frame());
         }
-        frames.extend(node.secoc_frames(cycle % 10 == 0, || {
-            suspension_dbc::secoc::fresh_nonce().ok()
-        }));
+        frames
+            .extend(node.secoc_frames(status_cycle, || suspension_dbc::secoc::fresh_nonce().ok()));
         send_due(bus.as_mut(), &mut late, &mut log)?;
         sent_at = Instant::now();
         awaiting = true;
@@ -578,11 +579,15 @@ pub fn run(
     bus.send_together(&[status])?;
     log.line(&status);
     persist_secoc(config, &node)?;
-    if let (Some(out), Some(dir)) = (log.out.as_mut(), &config.out) {
-        out.flush().map_err(write_error(&dir.join("can.log")))?;
+    if let (Some(out), Some(dir)) = (log.out.take(), &config.out) {
+        out.finish().map_err(write_error(&dir.join("can.log")))?;
     }
-    if let (Some(csv), Some(dir)) = (csv.as_mut(), &config.out) {
-        csv.flush().map_err(write_error(&dir.join("states.csv")))?;
+    if let (Some(csv), Some(dir)) = (csv.take(), &config.out) {
+        let path = dir.join("states.csv");
+        let lines = csv
+            .into_inner()
+            .map_err(|e| write_error(&path)(e.into_error()))?;
+        lines.finish().map_err(write_error(&path))?;
     }
     let summary = RunSummary {
         bus: config.bus.to_string(),

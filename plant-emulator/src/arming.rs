@@ -81,7 +81,8 @@ pub fn arm(
             let mut set: Vec<canbus::CanFrame> = node.measurement_frames().collect();
             // SecOC: the actuators ask for their freshness window while the car stands.
             let nonce = || suspension_dbc::secoc::fresh_nonce().ok();
-            set.extend(node.secoc_frames(cycle % 10 == 0, nonce));
+            let status_cycle = node.is_status_cycle(u64::from(cycle));
+            set.extend(node.secoc_frames(status_cycle, nonce));
             bus.send_together(&set)?;
             for f in &set {
                 log(f);

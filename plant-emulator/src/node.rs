@@ -148,6 +148,16 @@ impl PlantNode {
         self.secoc.as_ref().and_then(AuthenticatedCommands::latest)
     }
 
+    /// Whether `cycle` (counted from 0) sends the status frames (EMU_STATUS, VEHICLE_SPEED,
+    /// SECOC_COUNTS): every VEHICLE_SPEED cycle time of the DBC (20 ms) at any rate, or
+    /// every cycle when a cycle is longer.
+    pub fn is_status_cycle(&self, cycle: u64) -> bool {
+        let period = self.sim.dt() * self.steps_per_cycle as f64;
+        let status_period = f64::from(VehicleSpeed::SPEC.cycle_time_ms) * 1e-3;
+        let every = ((status_period / period).round() as u64).max(1);
+        cycle % every == 0
+    }
+
     /// SecOC: the frames of this cycle besides the set: a resynchronisation request when
     /// one is due (`nonce` is asked for only then), and on status cycles the next
     /// SECOC_COUNTS frame.

@@ -415,7 +415,8 @@ pub fn run(
         }
         let mut frames: Vec<CanFrame> = node.measurement_frames().collect();
         let set = frames.len();
-        if cycle % 10 == 0 {
+        let status_cycle = node.is_status_cycle(cycle);
+        if status_cycle {
             frames.push(node.status_frame(false));
             frames.push(node.vehicle_speed_frame());
         }

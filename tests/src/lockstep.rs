@@ -200,15 +200,16 @@ pub fn run(spec: &RunSpec, mut progress: impl FnMut(f64)) -> Result<RunOutcome, 
         // SecOC: a resynchronisation request while the actuators have no window, before
         // the set (so it is answered before the set's command), and the verdict counts.
         let nonce = || suspension_dbc::secoc::fresh_nonce().ok();
-        for frame in plant.secoc_frames(cycle % 10 == 0, nonce) {
+        let status_cycle = plant.is_status_cycle(cycle);
+        for frame in plant.secoc_frames(status_cycle, nonce) {
             plant_port.send(&frame)?;
         }
         for frame in plant.measurement_frames() {
             plant_port.send(&frame)?;
         }
-        // As the emulator does: the vehicle speed every tenth cycle, after the set (so the
+        // As the emulator does: the vehicle speed on status cycles, after the set (so the
         // controller reads it before the next one).
-        if cycle % 10 == 0 {
+        if status_cycle {
             plant_port.send(&plant.vehicle_speed_frame())?;
         }
         while !controller.has_fresh_set() {

@@ -96,7 +96,8 @@ fn over_the_in_process_bus_every_attack_is_refused_by_kind_and_every_authentic_c
     let mut applied = 0u64;
     for cycle in 0..cycles {
         let nonce = || suspension_dbc::secoc::fresh_nonce().ok();
-        for f in plant.secoc_frames(cycle % 10 == 0, nonce) {
+        let status_cycle = plant.is_status_cycle(cycle);
+        for f in plant.secoc_frames(status_cycle, nonce) {
             plant_port.send(&f).unwrap();
         }
         for f in plant.measurement_frames() {

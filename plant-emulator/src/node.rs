@@ -321,3 +321,42 @@ impl PlantNode {
         self.sim.metrics()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::Car;
+    use crate::params::CarParams;
+    use crate::road::{Drive, RoadSpec};
+
+    /// A node whose cycles are `steps_per_cycle` plant steps.
+    fn node(steps_per_cycle: u64) -> PlantNode {
+        let params = CarParams::default();
+        let drive = Drive {
+            speed: 20.0,
+            duration: 1.0,
+            seed: 1,
+        };
+        let road = RoadSpec::PaperBumps.build(drive, 2.5).unwrap();
+        PlantNode::new(
+            Simulation::new(Car::new(params), road),
+            steps_per_cycle,
+            false,
+            E2eConfig::default(),
+        )
+    }
+
+    #[test]
+    fn status_frames_go_out_every_20_ms_at_any_rate_and_every_cycle_when_a_cycle_is_longer() {
+        let dt = CarParams::default().simulation.plant_step;
+        for rate_hz in [500.0, 100.0, 50.0, 25.0] {
+            let steps = (1.0 / rate_hz / dt).round() as u64;
+            let node = node(steps);
+            let every = (1..=20).find(|c| node.is_status_cycle(*c)).unwrap();
+            let expected = ((0.020 * rate_hz).round() as u64).max(1);
+            assert_eq!(every, expected, "at {rate_hz} Hz");
+            assert!(node.is_status_cycle(0));
+            assert!(node.is_status_cycle(3 * every));
+        }
+    }
+}

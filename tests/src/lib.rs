@@ -8,6 +8,7 @@
 //! - [`latency`]: `hil latency`: cyclictest, an echo peer and suspd on one bus, in turn.
 //! - [`pareto`]: `hil pareto`: comfort against road holding, an LQR sweep beside the laws.
 //! - [`report`]: `report.json` of a `hil run`, typed; [`estimation`] its observer figures.
+//! - [`quiet_host`]: real-time runs again while the host stalls past its limit.
 //! - [`progress`]: progress on stderr, a bar on a terminal and sparse lines in a pipe.
 //! - [`validation`]: `hil validation`: Table I's laws on every validation case.
 //! - [`tune`]: `hil tune`: gains searched on the training set, sharded and merged.
@@ -38,6 +39,7 @@ pub mod pareto;
 pub mod plot;
 pub mod ports;
 pub mod progress;
+pub mod quiet_host;
 pub mod realtime;
 pub mod report;
 pub mod scatter_plot;

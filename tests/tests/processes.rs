@@ -327,40 +327,11 @@ fn bursty_run_stays_in_control(name: &str, fault: &str, suspd_config: Option<Pat
     );
 }
 
-/// A real-time run on a host quiet enough for its timing to say something of suspd. The
-/// host's stalls are measured beside it as the soak measures them ([`until_the_host_is_quiet`]).
-/// CI saw two bursty runs in a row with 385 and 388 overruns in 3,000 cycles while stalls of
-/// 7-13 % came and went; both run here with 0-4.
-fn on_a_quiet_host<T>(what: &str, mut attempt: impl FnMut() -> T) -> T {
-    let plan = RealtimePlan::where_permitted();
-    until_the_host_is_quiet(what, || {
-        let probe = hil::host_stalls::StallProbe::start(&plan).unwrap();
-        let started = Instant::now();
-        let result = attempt();
-        let stalls = probe.stop();
-        let seconds = started.elapsed().as_secs_f64();
-        eprintln!(
-            "{what}: the host stalled {:.2} % of it ({} stalls over 1 ms, longest {:.1} ms)",
-            100.0 * stalls.stalled_share(seconds),
-            stalls.stalls.len(),
-            stalls.longest_ns() as f64 * 1e-6
-        );
-        (result, stalls.too_busy(seconds))
-    })
-}
-
-/// A run whose host stalled past [`hil::host_stalls::HOST_STALL_LIMIT`] (`attempt` says why,
-/// or `None`) has said nothing of suspd's timing: it runs again, at most twice more, and one
-/// of the three must find the host within the limit.
-fn until_the_host_is_quiet<T>(what: &str, mut attempt: impl FnMut() -> (T, Option<String>)) -> T {
-    let mut busy = Vec::new();
-    for _ in 0..3 {
-        match attempt() {
-            (result, None) => return result,
-            (_, Some(why)) => busy.push(why),
-        }
-    }
-    panic!("{what}, in all three runs: {busy:#?}");
+/// A real-time run on a host quiet enough for its timing to say something of suspd
+/// ([`hil::quiet_host`]). CI saw two bursty runs in a row with 385 and 388 overruns in 3,000
+/// cycles while stalls of 7-13 % came and went; both run here with 0-4.
+fn on_a_quiet_host<T>(what: &str, attempt: impl FnMut() -> T) -> T {
+    hil::quiet_host::on_a_quiet_host(what, &RealtimePlan::where_permitted(), attempt)
 }
 
 /// The estimate log's rows from `first_step` on: (step, status).
@@ -677,6 +648,7 @@ fn a_killed_emulator_leaves_whole_lines_and_a_restarted_one_is_taken_back_within
         rate_hz: 500.0,
         dir: &out_dir("emulator-restart"),
         other_trip_episodes: 0,
+        taken_back_within: Duration::from_millis(100),
     });
 }
 
@@ -690,6 +662,7 @@ fn sigkill_trips_the_emulators_watchdog_and_a_restarted_suspd_takes_control_agai
         rate_hz: 500.0,
         dir: &out_dir("sigkill"),
         other_trip_episodes: 1,
+        taken_back_within: Duration::from_millis(100),
     });
 }
 
@@ -1011,7 +984,7 @@ fn a_60_s_soak_over_udp_counts_every_injected_fault_with_no_panic_memory_growth_
     // 4.5-13 % at times, with steal time to match). Every soak must pass suspd's checks;
     // one whose host stalled past the limit runs again.
     let mut attempt = 0;
-    until_the_host_is_quiet("the 60 s soak", || {
+    hil::quiet_host::until_the_host_is_quiet("the 60 s soak", || {
         attempt += 1;
         let soak = soak_of_60_s(&out_dir(&format!("soak-{attempt}")));
         assert!(soak.failures.is_empty(), "{:#?}", soak.failures);

@@ -487,5 +487,5 @@ fn hil_run_secoc_in_real_time_over_udp_is_within_1_percent_of_the_run_without_it
         measurements: "state".into(),
         ..udp_run("secoc-real-time", false, 6.0)
     };
-    secoc_within_1_percent_of_plain(&spec, "udp", Scale::Figure);
+    secoc_within_1_percent_of_plain(&spec, "udp", Scale::Figure, hil::quiet_host::ATTEMPTS);
 }

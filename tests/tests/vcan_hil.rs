@@ -160,22 +160,28 @@ fn lockstep_on_the_sensor_path_on_vcan0_matches_the_in_process_loop_byte_for_byt
 #[test]
 #[ignore = "needs a real vcan0: run through tests/vcan-harness (tests/run-all does)"]
 fn hil_run_secoc_in_real_time_on_vcan0_is_within_1_percent_of_passive_of_the_run_without_it() {
-    // The whole paper road at the VM's rate, from the release binaries, on the STATE path
-    // (as over UDP in `secoc`: from the full state what differs between two runs is SecOC).
-    // Skyhook holds the seat's acceleration 92 % below passive's; what is left differed by
-    // up to 2.8 % between two runs without SecOC in the VM at 100 Hz (semi-active's, 29 %
-    // below, by 1.3 %), so each difference is held to 1 % of passive's figure: a point of
-    // Table I's reduction.
+    // The paper road's first two bumps (6 s: heave, pitch and roll, as over UDP in `secoc`)
+    // at the VM's rate, from the release binaries, on the STATE path (from the full state
+    // what differs between two runs is SecOC). A pair of whole roads met a host stall long
+    // enough to trip the watchdog in more than half the runs here: 6 s leaves a pair a
+    // quarter of that exposure. Skyhook holds the seat's acceleration 92 %
+    // below passive's; what is left differed by up to 2.8 % between two runs without SecOC
+    // in the VM at 100 Hz (semi-active's, 29 % below, by 1.3 %), so each difference is held
+    // to 1 % of passive's figure: a point of Table I's reduction.
     let spec = HilRun {
         rate_hz: Some(VM_REAL_TIME_RATE_HZ),
         bin_dir: release_binaries(),
         controller: "skyhook".into(),
-        ..spec("vcan-secoc-real-time", false, 24.0)
+        ..spec("vcan-secoc-real-time", false, 6.0)
     };
+    // The machine's hypervisor takes 10-45 % of its CPU while the VM runs (steal time in
+    // /proc/stat): one pair in two, or runs of several, met a stall past the watchdog. Each
+    // disturbed pair must carry its stall, so the host may have up to eight 6 s pairs.
     secoc_real_time::secoc_within_1_percent_of_plain(
         &spec,
         "vcan0",
         secoc_real_time::Scale::Passive,
+        8,
     );
 }
 
@@ -368,6 +374,10 @@ fn a_killed_emulator_on_vcan0_leaves_whole_lines_and_a_restarted_one_is_taken_ba
         rate_hz: VM_REAL_TIME_RATE_HZ,
         dir: &out_dir("vcan-emulator-restart"),
         other_trip_episodes: 0,
+        // At 100 Hz a set 3-5 ms late (the VM's sets came 13-15 ms apart several times a
+        // second) is a cycle without one when suspd's cycle falls just after the set's time,
+        // and starts the recovery run again: 17-110 ms past it were measured, so 20 cycles.
+        taken_back_within: Duration::from_millis(200),
     });
 }
 
@@ -382,6 +392,7 @@ fn a_killed_suspd_on_vcan0_trips_the_watchdog_and_a_restarted_one_takes_control(
         rate_hz: VM_REAL_TIME_RATE_HZ,
         dir: &out_dir("vcan-sigkill"),
         other_trip_episodes: 2,
+        taken_back_within: Duration::from_millis(200),
     });
 }
 

@@ -8,6 +8,7 @@ use std::time::Duration;
 
 use hil::child::Reaped;
 use hil::hil_run::{choose_bus, kill_term, sibling_binaries};
+use hil::quiet_host::unless_the_host_explains;
 use hil::realtime::RealtimePlan;
 use suspension_dbc::Message;
 
@@ -23,6 +24,10 @@ pub struct Bench<'a> {
     pub dir: &'a Path,
     /// Host stall episodes allowed to trip the actuator watchdog besides the kill's trip.
     pub other_trip_episodes: usize,
+    /// From the end of the recovery run after a new emulator's first set to suspd's first
+    /// force: resynchronisation (3 sets) and the cycles whose set came after them (one
+    /// such cycle starts the 25-cycle run again).
+    pub taken_back_within: Duration,
 }
 
 impl Bench<'_> {
@@ -142,9 +147,31 @@ pub fn whole_csv(path: &Path, text_columns: &[&str]) -> usize {
 
 /// The emulator SIGKILLed mid-road: its CAN log and CSV whole lines up to the kill; suspd
 /// in failsafe; a new emulator taken back after resynchronisation and the recovery run,
-/// within 100 ms of that.
+/// within the bench's `taken_back_within` of that.
+///
+/// How soon the new emulator is taken back is a timing: a host stall longer than a cycle
+/// can hold a set past its cycle and start the recovery run again, so such a run is the
+/// host's ([`unless_the_host_explains`]).
 pub fn killed_emulator_is_taken_back_after_a_restart(bench: &Bench) {
-    let (first_dir, second_dir) = (bench.dir.join("killed"), bench.dir.join("restarted"));
+    let mut attempt = 0;
+    unless_the_host_explains(
+        "a killed and restarted emulator",
+        &RealtimePlan::where_permitted(),
+        bench.period(),
+        hil::quiet_host::ATTEMPTS,
+        || {
+            attempt += 1;
+            (
+                (),
+                killed_emulator_taken_back(bench, &bench.dir.join(format!("attempt-{attempt}"))),
+            )
+        },
+    );
+}
+
+/// One kill and restart, its files in `dir`: what of its timing is off its bounds.
+fn killed_emulator_taken_back(bench: &Bench, dir: &Path) -> Option<String> {
+    let (first_dir, second_dir) = (dir.join("killed"), dir.join("restarted"));
     std::fs::create_dir_all(&first_dir).unwrap();
     let (daemon_bus, emulator_bus, _) = choose_bus(Some(bench.bus)).unwrap();
     let plan = RealtimePlan::where_permitted();
@@ -232,9 +259,15 @@ pub fn killed_emulator_is_taken_back_after_a_restart(bench: &Bench) {
         force_after >= recovery,
         "force {force_after:?} after the first set"
     );
-    assert!(force_after < Duration::from_millis(100) + recovery);
-    assert!(active_after < bench.back_in_control());
     whole_csv(&second_dir.join("states.csv"), &[]);
+    (force_after >= bench.taken_back_within + recovery || active_after >= bench.back_in_control())
+        .then(|| {
+            format!(
+                "first force {force_after:?} (bound {:?}), ACTIVE {active_after:?} (bound {:?}) after the first set",
+                bench.taken_back_within + recovery,
+                bench.back_in_control()
+            )
+        })
 }
 
 /// suspd SIGKILLed while the actuators push hard: its estimate log whole rows, the

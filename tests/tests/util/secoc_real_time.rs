@@ -1,11 +1,14 @@
 //! `hil run --secoc` in real time against the same run without SecOC, on any bus: the eight
 //! RMS figures within 1 %, of each figure or of passive's on the same road (`Scale`). A run
-//! with a failsafe entry or an actuator-watchdog trip met a host stall (a command withheld
-//! for 25 cycles, or none for 20 ms), not SecOC: such a pair is run again, at most twice (a
-//! third disturbed pair fails). A trip before the road's first bump is no disturbance: the
+//! with a failsafe entry or an actuator-watchdog trip is disturbed. It met the host's stall,
+//! not SecOC, when the host stalled beside it longer than the watchdog's timeout less a
+//! cycle: such a pair is run again, as many times as the caller allows
+//! ([`unless_the_host_explains`]); a pair disturbed without one fails. A trip before the road's first bump is no disturbance: the
 //! car is at rest on a level road and the force it cuts is zero.
 
 use hil::hil_run::{run, HilRun};
+use hil::quiet_host::unless_the_host_explains;
+use hil::realtime::RealtimePlan;
 use hil::report::Report;
 
 /// s: the paper road is level until its first bump.
@@ -23,9 +26,9 @@ pub enum Scale {
     Passive,
 }
 
-/// Runs the pair from `spec` (its `secoc` and `out` set per run) on `bus` and asserts the 1 %
-/// of `scale`.
-pub fn secoc_within_1_percent_of_plain(spec: &HilRun, bus: &str, scale: Scale) {
+/// Runs the pair from `spec` (its `secoc` and `out` set per run) on `bus`, at most `attempts`
+/// pairs while the host disturbs them, and asserts the 1 % of `scale`.
+pub fn secoc_within_1_percent_of_plain(spec: &HilRun, bus: &str, scale: Scale, attempts: usize) {
     let pair = |attempt: usize| {
         let run_one = |secoc: bool| {
             let name = format!("secoc-rt-{}-{attempt}", if secoc { "on" } else { "off" });
@@ -47,24 +50,35 @@ pub fn secoc_within_1_percent_of_plain(spec: &HilRun, bus: &str, scale: Scale) {
                 .iter()
                 .any(|t| *t >= AT_REST_UNTIL_S)
     };
-    let mut attempts = 0;
-    let (plain, secoc) = loop {
-        attempts += 1;
-        let (plain, secoc) = pair(attempts);
-        eprintln!(
-            "pair {attempts}: overruns {} / {}, failsafe {} / {}, watchdog trips {:?} / {:?}",
-            plain.faults.overruns,
-            secoc.faults.overruns,
-            plain.faults.failsafe_entries,
-            secoc.faults.failsafe_entries,
-            plain.faults.watchdog_trips_s,
-            secoc.faults.watchdog_trips_s
-        );
-        if !(disturbed(&plain) || disturbed(&secoc)) {
-            break (plain, secoc);
-        }
-        assert!(attempts < 3, "three pairs in a row met host stalls");
-    };
+    // A stall longer than the watchdog's timeout less a cycle holds one command past it.
+    let period = 1.0 / spec.rate_hz.unwrap_or(500.0);
+    let timeout = plant_emulator::params::CarParams::default()
+        .actuator
+        .watchdog_timeout;
+    let budget = std::time::Duration::from_secs_f64((timeout - period).max(0.0));
+    let mut attempt = 0;
+    let (plain, secoc) = unless_the_host_explains(
+        "a pair with and without SecOC",
+        &RealtimePlan::where_permitted(),
+        budget,
+        attempts,
+        || {
+            attempt += 1;
+            let (plain, secoc) = pair(attempt);
+            let summary = format!(
+                "pair {attempt}: overruns {} / {}, failsafe {} / {}, watchdog trips {:?} / {:?}",
+                plain.faults.overruns,
+                secoc.faults.overruns,
+                plain.faults.failsafe_entries,
+                secoc.faults.failsafe_entries,
+                plain.faults.watchdog_trips_s,
+                secoc.faults.watchdog_trips_s
+            );
+            eprintln!("{summary}");
+            let off = (disturbed(&plain) || disturbed(&secoc)).then_some(summary);
+            ((plain, secoc), off)
+        },
+    );
     let (a, b) = (
         serde_json::to_value(secoc.metrics).unwrap(),
         serde_json::to_value(plain.metrics).unwrap(),

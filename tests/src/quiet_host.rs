@@ -63,26 +63,42 @@ pub fn beside_the_probe<T>(plan: &RealtimePlan, run: impl FnOnce() -> T) -> (T, 
     (result, Beside { stalls, seconds })
 }
 
-/// Runs of a real-time test whose host may be too busy: the first and at most two more.
-pub const ATTEMPTS: usize = 3;
+/// Runs of a real-time test whose host may be too busy: the first and at most four more.
+/// A CI run met three 60 s soaks in a row on a host stalled 24 %, 15 % and 4 % of each.
+pub const ATTEMPTS: usize = 5;
+
+/// Between a run on a host stalled past the limit and the next: the host's busy spells last
+/// minutes, and a run at once would meet the same one.
+pub const BUSY_PAUSE: Duration = Duration::from_secs(20);
 
 /// `attempt` (its result and why its host was too busy, or `None`) until one finds the host
-/// quiet, at most [`ATTEMPTS`] times; panics naming `what` and the hosts' stalls otherwise.
+/// quiet, at most [`ATTEMPTS`] times with [`BUSY_PAUSE`] between; panics naming `what` and
+/// the hosts' stalls otherwise.
 pub fn until_the_host_is_quiet<T>(what: &str, attempt: impl FnMut() -> (T, Option<String>)) -> T {
-    within_attempts(what, ATTEMPTS, attempt)
+    within_attempts(what, ATTEMPTS, BUSY_PAUSE, attempt)
 }
 
-/// `attempt` until it finds the host quiet, at most `attempts` times.
+/// `attempt` until it finds the host quiet, at most `attempts` times, `pause` between.
 fn within_attempts<T>(
     what: &str,
     attempts: usize,
+    pause: Duration,
     mut attempt: impl FnMut() -> (T, Option<String>),
 ) -> T {
     let mut busy = Vec::new();
-    for _ in 0..attempts {
+    for n in 0..attempts {
+        if n > 0 {
+            std::thread::sleep(pause);
+        }
         match attempt() {
             (result, None) => return result,
-            (_, Some(why)) => busy.push(why),
+            (_, Some(why)) => {
+                eprintln!(
+                    "{what}: run {} of at most {attempts} said nothing: {why}",
+                    n + 1
+                );
+                busy.push(why);
+            }
         }
     }
     panic!("{what}, in all {attempts} runs: {busy:#?}");
@@ -109,7 +125,8 @@ pub fn unless_the_host_explains<T>(
     attempts: usize,
     mut attempt: impl FnMut() -> (T, Option<String>),
 ) -> T {
-    within_attempts(what, attempts, || {
+    // The stalls that disturb these runs are single ones, not spells: no pause.
+    within_attempts(what, attempts, Duration::ZERO, || {
         let ((result, off), beside) = beside_the_probe(plan, &mut attempt);
         eprintln!("{what}: {}", beside.summary());
         match off {
@@ -132,13 +149,15 @@ mod tests {
     #[test]
     fn a_busy_host_runs_again_and_three_busy_hosts_fail() {
         let mut runs = 0;
-        let third = until_the_host_is_quiet("a test", || {
+        let third = within_attempts("a test", 3, Duration::ZERO, || {
             runs += 1;
             (runs, (runs < 3).then(|| "busy".to_string()))
         });
         assert_eq!((third, runs), (3, 3));
         let failed = std::panic::catch_unwind(|| {
-            until_the_host_is_quiet("a test", || ((), Some("busy".to_string())))
+            within_attempts("a test", 3, Duration::ZERO, || {
+                ((), Some("busy".to_string()))
+            })
         });
         assert!(failed.is_err());
     }

@@ -981,8 +981,8 @@ fn a_60_s_soak_over_udp_counts_every_injected_fault_with_no_panic_memory_growth_
 {
     let _serial = serial();
     // The host's stalls come and go on a shared machine (0.3-0.7 % of a run standalone,
-    // 4.5-13 % at times, with steal time to match). Every soak must pass suspd's checks;
-    // one whose host stalled past the limit runs again.
+    // 4.5-24 % at times, with steal time to match). Every soak must pass suspd's checks;
+    // one whose host stalled past the limit runs again (`hil::quiet_host`).
     let mut attempt = 0;
     hil::quiet_host::until_the_host_is_quiet("the 60 s soak", || {
         attempt += 1;

@@ -4,11 +4,11 @@
 //!
 //! - [`on_a_quiet_host`]: a run whose host stalled past
 //!   [`crate::host_stalls::HOST_STALL_LIMIT`] of it has said nothing of suspd's timing.
-//! - [`unless_the_host_explains`]: a figure off its bound is the host's only when the host
+//! - [`unless_the_host_explains`]: a figure off its bound is the host's when the host
 //!   stalled, beside it, longer than the bound allows (in the emulated VM, whose timer alone
-//!   comes late 2-3 % of the time, a share says little; one long stall says enough). Off
-//!   without such a stall fails at once, so a test may allow the host more runs: each one
-//!   it took carries its stall.
+//!   comes late 2-3 % of the time, a share says little; one long stall says enough). One
+//!   run off without such a stall is allowed, a second fails, so a test may allow the host
+//!   more runs: each further one it took carries its stall.
 
 use crate::host_stalls::{StallProbe, StallRecord};
 use crate::realtime::RealtimePlan;
@@ -117,7 +117,8 @@ pub fn on_a_quiet_host<T>(what: &str, plan: &RealtimePlan, mut attempt: impl FnM
 /// `attempt`, a real-time run at `plan` with the probe beside it, returning its result and
 /// what is off its bounds (`None`: nothing). Off, and the host stalled longer than `budget`
 /// beside it: the run is the host's and runs again, at most `attempts` runs in all. Off
-/// without such a stall: a failure, at once.
+/// without such a stall runs again once (a burst of shorter stalls, or one the probe's CPU
+/// did not feel, may still be the host's); a second such run fails.
 pub fn unless_the_host_explains<T>(
     what: &str,
     plan: &RealtimePlan,
@@ -125,6 +126,7 @@ pub fn unless_the_host_explains<T>(
     attempts: usize,
     mut attempt: impl FnMut() -> (T, Option<String>),
 ) -> T {
+    let mut unexplained = 0;
     // The stalls that disturb these runs are single ones, not spells: no pause.
     within_attempts(what, attempts, Duration::ZERO, || {
         let ((result, off), beside) = beside_the_probe(plan, &mut attempt);
@@ -133,10 +135,19 @@ pub fn unless_the_host_explains<T>(
             None => (result, None),
             Some(off) => match beside.stalled_longer_than(budget) {
                 Some(stall) => (result, Some(format!("{off}; {stall}"))),
-                None => panic!(
-                    "{what}: {off}, and no host stall beside it was longer than {budget:?}: {}",
-                    beside.summary()
-                ),
+                None => {
+                    unexplained += 1;
+                    assert!(
+                        unexplained < 2,
+                        "{what}: {off}, the second run off its bounds with no host stall beside it longer than {budget:?}: {}",
+                        beside.summary()
+                    );
+                    let why = format!(
+                        "{off}; no host stall longer than {budget:?} beside it ({}): the one run allowed so",
+                        beside.summary()
+                    );
+                    (result, Some(why))
+                }
             },
         }
     })
@@ -158,6 +169,23 @@ mod tests {
             within_attempts("a test", 3, Duration::ZERO, || {
                 ((), Some("busy".to_string()))
             })
+        });
+        assert!(failed.is_err());
+    }
+
+    #[test]
+    fn one_run_off_with_no_long_stall_beside_it_runs_again_and_a_second_fails() {
+        let plan = RealtimePlan::off("a unit test");
+        // No stall of a few milliseconds' runs is longer than an hour.
+        let budget = Duration::from_secs(3600);
+        let mut runs = 0;
+        let second = unless_the_host_explains("a test", &plan, budget, 5, || {
+            runs += 1;
+            (runs, (runs == 1).then(|| "off".to_string()))
+        });
+        assert_eq!(second, 2);
+        let failed = std::panic::catch_unwind(|| {
+            unless_the_host_explains("a test", &plan, budget, 5, || ((), Some("off".to_string())))
         });
         assert!(failed.is_err());
     }

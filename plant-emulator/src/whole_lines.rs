@@ -28,6 +28,8 @@ const WRITER_STACK_BYTES: usize = 64 * 1024;
 pub struct WholeLines {
     path: PathBuf,
     pending: Vec<u8>,
+    /// An empty buffer kept for the next flush when the writer was behind.
+    spare: Option<Vec<u8>>,
     flushed_at: Instant,
     chunks: Option<SyncSender<Vec<u8>>>,
     emptied: Receiver<Vec<u8>>,
@@ -56,6 +58,7 @@ impl WholeLines {
         Ok(WholeLines {
             path: path.to_path_buf(),
             pending: Vec::with_capacity(BUFFER_BYTES),
+            spare: None,
             flushed_at: Instant::now(),
             chunks: Some(chunks),
             emptied,
@@ -115,19 +118,20 @@ impl Write for WholeLines {
             return Ok(());
         }
         let spare = self
-            .emptied
-            .try_recv()
-            .unwrap_or_else(|_| Vec::with_capacity(BUFFER_BYTES));
+            .spare
+            .take()
+            .or_else(|| self.emptied.try_recv().ok())
+            .unwrap_or_else(|| Vec::with_capacity(BUFFER_BYTES));
         let chunk = std::mem::replace(&mut self.pending, spare);
         match chunks.try_send(chunk) {
             Ok(()) => {
                 self.flushed_at = Instant::now();
                 Ok(())
             }
-            // The writer is behind: the lines stay pending, in order, for the next flush.
+            // The writer is behind: the lines stay pending, in order, for the next flush,
+            // and the empty buffer waits for it too.
             Err(TrySendError::Full(chunk)) => {
-                let newer = std::mem::replace(&mut self.pending, chunk);
-                self.pending.extend_from_slice(&newer);
+                self.spare = Some(std::mem::replace(&mut self.pending, chunk));
                 Ok(())
             }
             Err(TrySendError::Disconnected(_)) => self.writer_error(),

@@ -1,7 +1,9 @@
 //! Arming a real-time run: before the road starts, the car stands at rest on a flat road,
 //! published on the real-time schedule and answering the controller's commands, until the
 //! controller's heartbeat has said ACTIVE, with no new failsafe entry, for a steady run of
-//! heartbeats. A controller that is starting up, or a machine whose first cycles are slow
+//! heartbeats, and with SecOC the actuators have their freshness window (until then they
+//! refuse every command, and a road started then begins with its watchdog tripping). A
+//! controller that is starting up, or a machine whose first cycles are slow
 //! (cold caches, code run for the first time), then costs waiting time instead of a failsafe
 //! in the middle of the road, and the step code's first run is not on the road's clock. The
 //! car must answer: a car held still against the commands, its sensors repeating one noisy
@@ -156,7 +158,8 @@ impl Heartbeats {
                 continue;
             }
             let entries = hb.failsafe_entries_raw().max(0) as u64;
-            let active = hb.suspd_state_value() == Some(SuspdState::Active);
+            let active =
+                hb.suspd_state_value() == Some(SuspdState::Active) && node.takes_commands();
             self.steady = if active && self.failsafe_count == Some(entries) {
                 self.steady + 1
             } else {

@@ -143,6 +143,12 @@ impl PlantNode {
         self.secoc.as_ref().map(|s| *s.counts())
     }
 
+    /// Whether commands can be taken: SecOC off, or its freshness window open (before it
+    /// is, every authenticated command is refused as unsynchronised).
+    pub fn takes_commands(&self) -> bool {
+        self.secoc.is_none() || self.secoc_latest().is_some()
+    }
+
     /// SecOC: the newest freshness value accepted, when synchronised.
     pub fn secoc_latest(&self) -> Option<u64> {
         self.secoc.as_ref().and_then(AuthenticatedCommands::latest)

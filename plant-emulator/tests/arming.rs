@@ -252,3 +252,91 @@ fn the_road_reads_the_same_sensors_however_long_the_car_stood() {
         assert_eq!(after.len(), never.len());
     }
 }
+
+/// A SecOC controller: ACTIVE heartbeats for every STATE set, for `sets` sets, and, when
+/// `answers`, the answer to every freshness request of the actuators.
+fn secoc_controller(
+    bus: InProcessBus,
+    key: suspension_dbc::secoc::CommandKey,
+    sets: usize,
+    answers: bool,
+) -> std::thread::JoinHandle<()> {
+    let mut port = bus.port();
+    std::thread::spawn(move || {
+        let mut signer = suspension_dbc::secoc::CommandSigner::new(key, 1);
+        let mut e2e = E2eSender::new();
+        let mut seen = 0;
+        while seen < sets {
+            let Ok(Some(received)) = port.recv_timeout(Duration::from_millis(500)) else {
+                return;
+            };
+            let Some(frame) = received.frame() else {
+                continue;
+            };
+            let reply = if frame.id().raw() == 0x200 {
+                seen += 1;
+                Some(heartbeat(&mut e2e, SuspdState::Active, 0.0))
+            } else if let Ok(request) = suspension_dbc::SecocSyncRequest::from_frame(frame) {
+                answers
+                    .then(|| signer.answer(&request).ok())
+                    .flatten()
+                    .map(|response| response.to_frame())
+            } else {
+                None
+            };
+            if reply.is_some_and(|f| port.send(&f).is_err()) {
+                return;
+            }
+        }
+    })
+}
+
+fn secoc_node(key: suspension_dbc::secoc::CommandKey) -> PlantNode {
+    use plant_emulator::secured_commands::AuthenticatedCommands;
+    use suspension_dbc::secoc::CommandVerifier;
+    node().with_secoc(AuthenticatedCommands::new(
+        CommandVerifier::new(key, 0),
+        E2eConfig::default(),
+    ))
+}
+
+#[test]
+fn with_secoc_the_road_waits_for_the_actuators_window_too() {
+    let key = suspension_dbc::secoc::CommandKey::new([7; 16]);
+    // Steadily ACTIVE, but the actuators' request for a window is never answered: every
+    // command would be refused, so the road does not start.
+    let bus = InProcessBus::new();
+    let mut emulator = bus.port();
+    let peer = secoc_controller(bus.clone(), key.clone(), 60, false);
+    let mut unanswered = secoc_node(key.clone());
+    let error = arm(
+        &mut emulator,
+        &mut unanswered,
+        Duration::from_millis(2),
+        Duration::from_millis(100),
+        &mut |_| {},
+        &mut |_| {},
+    )
+    .unwrap_err();
+    drop(emulator);
+    peer.join().unwrap();
+    assert!(matches!(error, ArmError::Timeout(_)), "{error}");
+    assert!(!unanswered.takes_commands());
+    // Answered: armed, with the window open.
+    let bus = InProcessBus::new();
+    let mut emulator = bus.port();
+    let peer = secoc_controller(bus.clone(), key.clone(), 60, true);
+    let mut node = secoc_node(key);
+    arm(
+        &mut emulator,
+        &mut node,
+        Duration::from_millis(2),
+        Duration::from_secs(5),
+        &mut |_| {},
+        &mut |_| {},
+    )
+    .unwrap();
+    drop(emulator);
+    peer.join().unwrap();
+    assert!(node.takes_commands());
+}

@@ -44,12 +44,11 @@ impl Bench<'_> {
         self.period() * 25
     }
 
-    /// From a fault's end to the first ACTIVE heartbeat: 100 ms, the recovery run, and the
-    /// heartbeat's 20 ms period (or a cycle, if longer).
+    /// From a fault's end to the first ACTIVE heartbeat: the first force's bound (the
+    /// bench's `taken_back_within` and the recovery run) and the heartbeat's 20 ms period
+    /// (or a cycle, if longer).
     fn back_in_control(&self) -> Duration {
-        Duration::from_millis(100)
-            + self.recovery_run()
-            + Duration::from_millis(20).max(self.period())
+        self.taken_back_within + self.recovery_run() + Duration::from_millis(20).max(self.period())
     }
 }
 

@@ -81,9 +81,16 @@ pub fn arm(
                 return Err(ArmError::Timeout(timeout));
             }
             let mut set: Vec<canbus::CanFrame> = node.measurement_frames().collect();
+            // The status frames as on the road: a controller whose speed first came with the
+            // road's first set reworked its speed-dependent state, and logged it, then, and
+            // in the VM overran the road's second cycle and tripped the watchdog.
+            let status_cycle = node.is_status_cycle(u64::from(cycle));
+            if status_cycle {
+                set.push(node.status_frame(false));
+                set.push(node.vehicle_speed_frame());
+            }
             // SecOC: the actuators ask for their freshness window while the car stands.
             let nonce = || suspension_dbc::secoc::fresh_nonce().ok();
-            let status_cycle = node.is_status_cycle(u64::from(cycle));
             set.extend(node.secoc_frames(status_cycle, nonce));
             bus.send_together(&set)?;
             for f in &set {

@@ -73,7 +73,7 @@ fn the_road_waits_for_a_steady_run_of_active_heartbeats() {
     ));
     let sent = beats.len();
     let peer = controller(bus.clone(), beats);
-    let mut published = 0usize;
+    let (mut published, mut speeds) = (0usize, 0usize);
     let mut warm_ups = 0usize;
     let mut node = node();
     let before = Instant::now();
@@ -82,7 +82,10 @@ fn the_road_waits_for_a_steady_run_of_active_heartbeats() {
         &mut node,
         Duration::from_millis(2),
         Duration::from_secs(5),
-        &mut |f| published += usize::from(f.id().raw() == 0x200),
+        &mut |f| {
+            published += usize::from(f.id().raw() == 0x200);
+            speeds += usize::from(f.id().raw() == u32::from(suspension_dbc::VehicleSpeed::ID));
+        },
         &mut |_| warm_ups += 1,
     )
     .unwrap();
@@ -91,6 +94,12 @@ fn the_road_waits_for_a_steady_run_of_active_heartbeats() {
     assert_eq!(armed.controller_overruns, 7);
     assert!(published >= sent, "{published} sets for {sent} heartbeats");
     assert!(warm_ups >= sent);
+    // The status frames go out as on the road, every 20 ms (ten 2 ms cycles): the
+    // controller has the speed before the road starts.
+    assert!(
+        speeds >= published / 10 && speeds > 0,
+        "{speeds} VEHICLE_SPEED frames in {published} sets"
+    );
     // The road has not started: its clock is at 0.
     assert_eq!(node.sim().steps(), 0);
     assert!(!node.standing());

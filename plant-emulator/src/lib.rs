@@ -9,6 +9,7 @@
 pub mod actuator;
 pub mod arming;
 pub mod frames;
+pub mod helper_thread;
 pub mod linear;
 pub mod metrics;
 pub mod model;

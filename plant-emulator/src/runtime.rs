@@ -10,9 +10,11 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use canbus::{BusSpec, CanFrame};
 use serde::{Deserialize, Serialize};
+use suspension_dbc::secoc::FreshnessState;
 
 use crate::arming::{arm, Armed, COMPUTE_MARGIN};
 use crate::frames::CommandVerdict;
+use crate::helper_thread::HelperThread;
 use crate::metrics::Metrics;
 use crate::node::PlantNode;
 use crate::states_csv::{self, StateRow};
@@ -82,6 +84,14 @@ pub enum RunError {
     /// The SecOC state file could not be written.
     #[error(transparent)]
     SecocState(#[from] suspension_dbc::secoc::StateFileError),
+    /// A helper thread (notices, the SecOC floor's writer) could not be started.
+    #[error("cannot start the {what} thread: {cause}")]
+    Thread {
+        /// Which.
+        what: &'static str,
+        /// The OS error (in the message, so not also a source).
+        cause: std::io::Error,
+    },
 }
 
 // The cause is in the message, so it is not also a source: `{e:#}` would say it twice.
@@ -206,15 +216,20 @@ fn arm_before_the_road(
     period: Duration,
     timeout_s: f64,
     log: &mut CanLog,
+    rehearsal: WholeLines,
 ) -> Result<Armed, RunError> {
     if !(timeout_s.is_finite() && timeout_s > 0.0) {
         return Err(RunError::BadArmTimeout(timeout_s));
     }
     lock_memory();
-    // The CSV code runs on a sink: the same path as the road's rows, nothing kept.
-    let mut rows = states_csv::writer(std::io::sink());
+    // The road's CSV and file code runs on /dev/null, row and flush: the same path as the
+    // road's, nothing kept. In the VM, code run for the first time on the road's first
+    // cycle (a row of the real file's writer, both files' first flush) took 10-20 ms and
+    // sent the second set late enough to trip the watchdog.
+    let mut rows = states_csv::writer(rehearsal);
     let mut warm_up = |node: &PlantNode| {
         let _ = rows.serialize(StateRow::of(node.sim()));
+        let _ = rows.flush();
     };
     let timeout = Duration::from_secs_f64(timeout_s);
     let armed = arm(
@@ -293,15 +308,60 @@ impl RoundTrips {
     }
 }
 
-/// Writes the actuators' newest accepted freshness value, the floor of their next run.
-fn persist_secoc(config: &RunConfig, node: &PlantNode) -> Result<(), RunError> {
-    if let (Some(state), Some(fv)) = (&config.secoc_state, node.secoc_latest()) {
-        state.save(suspension_dbc::secoc::FreshnessState {
-            trip: suspension_dbc::secoc::freshness::trip_of(fv),
-            message: fv as u32,
-        })?;
+/// Lines for stderr, written off the cycle thread.
+type Notices = HelperThread<String, std::convert::Infallible>;
+
+/// The notices' thread: a closed stderr loses a line, never the run.
+fn notices() -> Result<Notices, RunError> {
+    HelperThread::start("notices", |line: String| {
+        let _ = writeln!(std::io::stderr(), "{line}");
+        Ok(())
+    })
+    .map_err(|cause| RunError::Thread {
+        what: "notices",
+        cause,
+    })
+}
+
+/// The actuators' freshness floor, written off the cycle thread.
+type FloorWriter = HelperThread<FreshnessState, suspension_dbc::secoc::StateFileError>;
+
+/// The floor's writer, when the run has a SecOC state file.
+fn floor_writer(config: &RunConfig) -> Result<Option<FloorWriter>, RunError> {
+    let Some(file) = config.secoc_state.clone() else {
+        return Ok(None);
+    };
+    HelperThread::start("secoc-floor", move |state| file.save(state))
+        .map(Some)
+        .map_err(|cause| RunError::Thread {
+            what: "SecOC floor",
+            cause,
+        })
+}
+
+/// The actuators' newest accepted freshness value, the floor of their next run.
+fn floor_of(node: &PlantNode) -> Option<FreshnessState> {
+    node.secoc_latest().map(|fv| FreshnessState {
+        trip: suspension_dbc::secoc::freshness::trip_of(fv),
+        message: fv as u32,
+    })
+}
+
+/// Hands the floor to its writer, off the cycle thread.
+fn persist_secoc(floor: Option<&FloorWriter>, node: &PlantNode) {
+    if let (Some(floor), Some(state)) = (floor, floor_of(node)) {
+        floor.hand(state);
     }
-    Ok(())
+}
+
+/// The first of `due`, `due` + `period`, `due` + 2 `period`... at or after `now`.
+fn first_on_grid(due: Instant, period: Duration, now: Instant) -> Instant {
+    let behind = now.saturating_duration_since(due);
+    if behind.is_zero() || period.is_zero() {
+        return due;
+    }
+    let periods = behind.as_nanos().div_ceil(period.as_nanos());
+    due + period * u32::try_from(periods).unwrap_or(u32::MAX)
 }
 
 /// Lockstep with SecOC: the actuators' freshness window before the first set, asked for
@@ -363,6 +423,16 @@ pub fn run(
         }
         None => (CanLog { out: None, iface }, None),
     };
+    let notices = notices()?;
+    let floor = floor_writer(config)?;
+    let arming = config.arm_timeout.filter(|_| !config.lockstep);
+    let rehearsal = match arming {
+        Some(_) => {
+            let null = Path::new("/dev/null");
+            Some(WholeLines::create(null).map_err(write_error(null))?)
+        }
+        None => None,
+    };
     if let Some(cpu) = config.cpu {
         if let Err(e) = canbus::rt::pin_to_cpu(cpu) {
             eprintln!("plant-emulator: warning: CPU affinity {cpu} not set ({e})");
@@ -377,23 +447,31 @@ pub fn run(
     });
     let mut bus = canbus::open(&config.bus)?;
     let period = Duration::from_secs_f64(1.0 / config.control_rate_hz);
-    let armed = match config.arm_timeout {
-        Some(seconds) if !config.lockstep => Some(arm_before_the_road(
+    let armed = match (arming, rehearsal) {
+        (Some(seconds), Some(rehearsal)) => Some(arm_before_the_road(
             bus.as_mut(),
             &mut node,
             period,
             seconds,
             &mut log,
+            rehearsal,
         )?),
         _ => None,
     };
     if config.lockstep && node.secoc_counts().is_some() {
         resynchronise_before_the_road(bus.as_mut(), &mut node, Duration::from_secs(10), &mut log)?;
     }
-    persist_secoc(config, &node)?;
+    if let (Some(file), Some(state)) = (&config.secoc_state, floor_of(&node)) {
+        file.save(state)?;
+    }
+    // The road's first set goes out on arming's grid, at its first point after the notice
+    // and the floor's write: on a slow disk they took most of a 100 Hz cycle, and a first
+    // set sent that late tripped the watchdog.
     let start = armed
         .and_then(|a| a.next_set_at)
-        .unwrap_or_else(Instant::now);
+        .map_or_else(Instant::now, |due| {
+            first_on_grid(due, period, Instant::now())
+        });
     // A histogram, not a list: a day-long run keeps the same few kilobytes.
     let mut round_trips = RoundTrips::new();
     let mut trips = Vec::new();
@@ -478,7 +556,7 @@ pub fn run(
                         awaiting = false;
                         break;
                     }
-                    CommandVerdict::Resynchronised(_) => persist_secoc(config, &node)?,
+                    CommandVerdict::Resynchronised(_) => persist_secoc(floor.as_ref(), &node),
                     _ => {}
                 }
             }
@@ -508,12 +586,12 @@ pub fn run(
                 let was_tripped = node.sim().watchdog() == crate::actuator::Watchdog::Tripped;
                 let verdict = node.on_frame(f);
                 if let CommandVerdict::Resynchronised(_) = verdict {
-                    persist_secoc(config, &node)?;
+                    persist_secoc(floor.as_ref(), &node);
                 }
                 if let CommandVerdict::Command(_) = verdict {
                     if was_tripped {
                         let t = node.sim().time();
-                        eprintln!("plant-emulator: commands resumed at t = {t:.3} s");
+                        notices.hand(format!("plant-emulator: commands resumed at t = {t:.3} s"));
                         resumed.push(t);
                     }
                     if awaiting {
@@ -526,10 +604,10 @@ pub fn run(
         for _ in 0..node.steps_per_cycle() {
             if let Some(t) = node.step_once() {
                 let last = node.sim().actuators().last_command_at().unwrap_or(0.0);
-                eprintln!(
+                notices.hand(format!(
                     "plant-emulator: actuator watchdog tripped at t = {t:.3} s, last valid command at t = {last:.3} s (timeout {} ms)",
                     (node.sim().car().params().actuator.watchdog_timeout * 1e3).round()
-                );
+                ));
                 trips.push(t);
                 let peak = node
                     .sim()
@@ -554,7 +632,7 @@ pub fn run(
                     .fold(0.0f64, |m, f| m.max(f.abs()));
                 if now <= 0.01 * peak {
                     let t = node.sim().time();
-                    eprintln!("plant-emulator: actuator forces below 1 % of their value at the trip at t = {t:.3} s");
+                    notices.hand(format!("plant-emulator: actuator forces below 1 % of their value at the trip at t = {t:.3} s"));
                     events[i].below_one_percent = Some(t);
                     decaying = None;
                 }
@@ -579,7 +657,11 @@ pub fn run(
     let status = node.status_frame(true);
     bus.send_together(&[status])?;
     log.line(&status);
-    persist_secoc(config, &node)?;
+    persist_secoc(floor.as_ref(), &node);
+    if let Some(floor) = floor {
+        floor.finish()?;
+    }
+    let Ok(()) = notices.finish();
     if let (Some(out), Some(dir)) = (log.out.take(), &config.out) {
         out.finish().map_err(write_error(&dir.join("can.log")))?;
     }
@@ -651,4 +733,21 @@ fn write_json(path: &Path, value: &impl Serialize) -> Result<(), RunError> {
         cause: e.into(),
     })?;
     std::fs::write(path, text + "\n").map_err(write_error(path))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_road_starts_on_arming_s_grid_at_its_first_point_not_yet_past() {
+        let due = Instant::now();
+        let period = Duration::from_millis(10);
+        assert_eq!(first_on_grid(due, period, due), due);
+        assert_eq!(first_on_grid(due, period, due - period), due);
+        let ms = Duration::from_millis;
+        assert_eq!(first_on_grid(due, period, due + ms(1)), due + ms(10));
+        assert_eq!(first_on_grid(due, period, due + ms(10)), due + ms(10));
+        assert_eq!(first_on_grid(due, period, due + ms(27)), due + ms(30));
+    }
 }

@@ -58,7 +58,9 @@ impl WholeLines {
         Ok(WholeLines {
             path: path.to_path_buf(),
             pending: Vec::with_capacity(BUFFER_BYTES),
-            spare: None,
+            // Allocated now, so the first flush allocates nothing (with every page locked,
+            // an allocation in the loop is a quarter megabyte paged in then).
+            spare: Some(Vec::with_capacity(BUFFER_BYTES)),
             flushed_at: Instant::now(),
             chunks: Some(chunks),
             emptied,

@@ -305,11 +305,10 @@ pub struct LearningRates {
 }
 
 /// The learning-rate factors suspd accepts: each rate of an adaptive law over its shipped
-/// value. On the validation set (`hil adaptation`) both adaptive laws stayed stable at every
-/// factor from ×0.1 to ×10 and inside the rattle space up to ×1 (travel 0.143 m at most), but
-/// at ×2 the paper's law reached 0.179 m of travel and 1.5 times passive's in one figure
-/// (`anfsmc-eq` 0.156 m), and from ×5 it lost its gain (mean ratio to passive 0.71 at ×1,
-/// 1.12 at ×5, 1.33 at ×10).
+/// value. On the validation set from the sensors (`hil adaptation`) both adaptive laws
+/// stayed stable at every factor from ×0.1 to ×10 and inside the rattle space up to ×1
+/// (travel 0.144 m at most), but at ×2 `anfsmc-eq` reached 0.168 m of travel and 1.49 times
+/// passive's in one figure (3.9 times at ×10), and the paper's law 0.173 m at ×10.
 pub const RATE_FACTORS: (f64, f64) = (0.1, 1.0);
 
 impl LearningRates {

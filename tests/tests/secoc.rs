@@ -278,17 +278,28 @@ fn over_udp_in_real_time_every_attack_is_refused_by_kind_and_authentic_commands_
     // 21,500 cycles: every other command held back, each of the others attacked six ways
     // (suspd may skip a few per cent of its cycles on a loaded machine; 20,000 commands are
     // needed).
-    let spec = udp_run("secoc-attacked", false, 43.0);
-    let (relay, bus) = through_a_relay(
-        Attacking::new(spec.out.join("secoc.key")),
-        43.0 * 500.0 - 50.0,
+    // 10,000 of each attack need suspd to send nearly every cycle's command: a host
+    // stalled past its limit (in CI, 18 % of a run: suspd sent 17,116 in 21,500 cycles)
+    // says nothing of SecOC, and the run goes again.
+    let mut attempt = 0;
+    let (report, attacker) = hil::quiet_host::on_a_quiet_host(
+        "a real-time run through an attacking relay",
+        &hil::realtime::RealtimePlan::where_permitted(),
+        || {
+            attempt += 1;
+            let spec = udp_run(&format!("secoc-attacked-{attempt}"), false, 43.0);
+            let (relay, bus) = through_a_relay(
+                Attacking::new(spec.out.join("secoc.key")),
+                43.0 * 500.0 - 50.0,
+            );
+            let report = hil::hil_run::run(&spec, bus, |_| {});
+            let attacker = relay
+                .stop()
+                .attacker
+                .expect("the relay saw authenticated commands");
+            (report.unwrap(), attacker)
+        },
     );
-    let report = hil::hil_run::run(&spec, bus, |_| {});
-    let attacker = relay
-        .stop()
-        .attacker
-        .expect("the relay saw authenticated commands");
-    let report = report.unwrap();
     let got = report.faults.secoc.clone().unwrap();
     eprintln!(
         "actuators' verdicts {got:?}; attack frames {:?}, authentic {}",

@@ -719,16 +719,26 @@ fn can_utils_capture_a_run_both_decoders_read_it_and_canbusload_agrees_with_the_
     eprintln!("cantools: {decoded}");
     assert_eq!(decoded["frames"].as_u64(), Some(captured));
 
-    // canbusload against the DBC, exactly: every frame of the session is an 8-byte classic
-    // frame with an 11-bit id, so each second's bits are its frames times the DBC's
-    // worst-case frame length (135 bits), whatever the VM's pace.
+    // canbusload against the DBC: every frame of the session is an 8-byte classic frame
+    // with an 11-bit id, so the run's bits are its frames times the DBC's worst-case frame
+    // length (135 bits), exactly, whatever the VM's pace. Each second's are within one
+    // frame of that: canbusload reads its frame and bit counters apart, and one frame's bits
+    // were seen in the next second's figure (4,094 frames and 4,093 frames' bits, then
+    // 4,252 and 4,253).
     eprintln!("canbusload (frames, bits) per second: {seconds:?}");
     let frame_bits = u64::from(suspension_dbc::bus_load::worst_case_frame_bits(8));
+    let (frames, bits) = seconds
+        .iter()
+        .fold((0, 0), |(f, b), (frames, bits)| (f + frames, b + bits));
+    assert_eq!(
+        bits,
+        frames * frame_bits,
+        "canbusload over the run: {seconds:?}"
+    );
     for (frames, bits) in &seconds {
-        assert_eq!(
-            *bits,
-            frames * frame_bits,
-            "canbusload second {frames} frames"
+        assert!(
+            bits.abs_diff(frames * frame_bits) <= frame_bits,
+            "canbusload second of {frames} frames: {bits} bits"
         );
     }
     // The load against the DBC's cycle times, exactly: in lockstep each simulated second

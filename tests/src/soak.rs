@@ -185,7 +185,8 @@ pub struct SoakReport {
     pub suspd_rss_growth_kb: i64,
     /// The same for the emulator.
     pub emulator_rss_growth_kb: i64,
-    /// Checks of suspd and the emulator that failed, each a sentence.
+    /// Checks of suspd and the emulator that failed, each a sentence. On a host too busy,
+    /// a streak of overruns beside no stall the probe saw is not one of them.
     pub failures: Vec<String>,
     /// Why the host stalled too much of the run for its timing to say anything of suspd;
     /// the soak passed only when this is `None` and `failures` is empty.
@@ -416,7 +417,14 @@ fn judge(
         }
     }
     let long_streaks = attribute(&faults.long_overrun_streaks, &stalls);
-    for streak in long_streaks.iter().filter(|s| s.host_stall_ms.is_none()) {
+    let host_too_busy = stalls.record.too_busy(spec.duration_s);
+    // On a host stalled past its limit the probe, on one CPU, misses stalls the others
+    // felt: a streak it did not see says nothing of suspd then (the soak has not passed:
+    // `host_too_busy` says why).
+    let unexplained_streaks = long_streaks
+        .iter()
+        .filter(|s| s.host_stall_ms.is_none() && host_too_busy.is_none());
+    for streak in unexplained_streaks {
         failures.push(format!(
             "{} overruns in a row at {:.1} s with no stall of the host (limit {OVERRUN_STREAK_LIMIT})",
             streak.overruns, streak.at_s
@@ -429,7 +437,6 @@ fn judge(
         ));
     }
     let host_stalled_share = stalls.record.stalled_share(spec.duration_s);
-    let host_too_busy = stalls.record.too_busy(spec.duration_s);
     SoakReport {
         seed: spec.seed,
         plan,
